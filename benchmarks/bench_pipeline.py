@@ -546,8 +546,9 @@ def bench_threads(
 def print_threads(rows: Sequence[dict[str, Any]]) -> None:
     print("## Band-parallel frames: Pipeline(threads=2) vs threads=1\n")
     print(
-        "The frame is cut into two horizontal bands processed on two numba threads; blobs crossing the border "
-        "are stitched exactly. Calls interleaved; speed-up = median of per-pair ratios.\n"
+        "The frame is cut into three horizontal bands per thread (`pyxy._kernels.blobs.band_count`), dealt to "
+        "two numba threads in turn; blobs crossing a border are stitched exactly. Calls interleaved; "
+        "speed-up = median of per-pair ratios.\n"
     )
     print("| frame | 1 thread | 2 threads | speed-up | blocks |")
     print("| --- | ---: | ---: | ---: | --- |")

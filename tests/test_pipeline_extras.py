@@ -12,6 +12,7 @@ from scipy import ndimage
 import pyxy
 from conftest import ASTRONAUT, DATA, load_rgb
 from pyxy import sample
+from pyxy._kernels import blobs as kb
 
 # Every test here runs on each available kernel backend (numba, native).
 pytestmark = pytest.mark.usefixtures("backend")
@@ -55,6 +56,36 @@ def test_a_blob_spanning_every_band_is_stitched_once() -> None:
     assert len(one) == 1
     for threads in (2, 3, 6, 11, 120):
         assert all_blocks(frame, min_run=1, min_area=1, threads=threads) == one
+
+
+def test_band_count_keeps_bands_between_threads_and_rows() -> None:
+    assert kb.band_count(2160, 2) == 6  # three bands per thread on a tall frame
+    assert kb.band_count(100, 2) == 3  # bands of at least MIN_BAND_ROWS rows ...
+    assert kb.band_count(40, 4) == 4  # ... but never fewer bands than threads
+    assert kb.band_count(3, 8) == 3  # nor more bands than rows
+    for rows in range(1, 300, 7):
+        for threads in range(1, 10):
+            bands = kb.band_count(rows, threads)
+            assert min(threads, rows) <= bands <= max(min(rows, 3 * threads), 1)
+
+
+@pytest.mark.parametrize("min_run", [1, 2])
+def test_more_bands_than_threads_are_dealt_out_and_stitched_exactly(min_run: int) -> None:
+    # The kernel directly: every band count on 1, 2 and 3 threads gives the
+    # single-pass rows (as a set: the banded kernel emits in another order).
+    frame = load_rgb(ASTRONAUT)
+    table = pyxy.Pipeline(SIGS)._table.table
+    height, width = frame.shape[:2]
+
+    def rows(n: int, out: np.ndarray) -> list[tuple[int, ...]]:
+        return sorted(tuple(int(v) for v in row) for row in out[:n])
+
+    out = np.empty((kb.output_capacity(height, width, min_run, 0), kb.N_FIELDS), np.int64)
+    one = rows(kb.find_blobs(frame, table, min_run, 0, 0, width, 0, height, out), out)
+    for n_threads in (1, 2, 3):
+        for n_bands in (1, 2, 5, 6, 13, height):
+            n = kb.find_blobs_banded(frame, table, min_run, 0, 0, width, 0, height, n_bands, n_threads, out)
+            assert rows(n, out) == one, (n_bands, n_threads)
 
 
 @given(

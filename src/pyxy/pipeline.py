@@ -110,9 +110,11 @@ class Pipeline:
         axis in whole degrees (counter-clockwise, y up, -90..90). Default
         False: 0, as on Pixy. Colour-code blocks always carry their angle.
     threads:
-        Cut frames into this many horizontal bands processed in parallel
-        (numba threads) and stitch the blobs that cross band borders. The
-        blocks are identical to ``threads=1``; only tall frames gain.
+        Process frames on this many numba threads: the frame is cut into
+        horizontal bands (three per thread, dealt out in turn so that busy
+        and quiet parts of the image share out evenly) and the blobs that
+        cross band borders are stitched. The blocks are identical to
+        ``threads=1``; only tall frames gain.
 
     Examples
     --------
@@ -180,7 +182,7 @@ class Pipeline:
     color_codes = property(lambda self: self._cc_mode, doc="Colour-code mode.")
     color_code_distance = property(lambda self: self._cc_distance, doc="Largest gap within a colour-code tag, px.")
     roi = property(lambda self: self._roi, doc="Region processed, (x, y, width, height), or None.")
-    threads = property(lambda self: self._threads, doc="Horizontal bands processed in parallel.")
+    threads = property(lambda self: self._threads, doc="Numba threads a frame is processed on.")
     orientation = property(lambda self: self._orientation, doc="Whether plain blocks get their major axis angle.")
 
     def find_blobs(self, frame: np.ndarray) -> np.ndarray:
@@ -240,15 +242,17 @@ class Pipeline:
                 self._table, self._signatures, frame, min_run, min_area, x0, x1, y0, y1, scratch
             )
             return scratch[:n]
-        bands = min(self._threads, y1 - y0)
-        if bands > 1:
+        threads = min(self._threads, y1 - y0)
+        if threads > 1:
             import numba
 
+            threads = min(threads, numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
+            bands = _kb.band_count(y1 - y0, threads)
             # Threads for this call only: the caller's numba setting is restored.
             before = numba.get_num_threads()
-            numba.set_num_threads(min(bands, numba.config.NUMBA_NUM_THREADS))  # type: ignore[attr-defined]
+            numba.set_num_threads(threads)
             try:
-                n = _kb.find_blobs_banded(frame, table, min_run, min_area, x0, x1, y0, y1, bands, scratch)
+                n = _kb.find_blobs_banded(frame, table, min_run, min_area, x0, x1, y0, y1, bands, threads, scratch)
             finally:
                 numba.set_num_threads(before)
         else:

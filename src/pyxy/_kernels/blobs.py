@@ -57,6 +57,24 @@ def output_capacity(rows: int, cols: int, min_run: int, min_area: int) -> int:
     return rows * cols // max(min_run, min_area, 1) + 1
 
 
+BANDS_PER_THREAD = 3
+MIN_BAND_ROWS = 32
+
+
+def band_count(rows: int, threads: int) -> int:
+    """How many bands :func:`find_blobs_banded` should cut ``rows`` rows into for ``threads`` threads.
+
+    Three bands per thread, dealt out in turn, balance frames whose halves
+    differ in work (on the astronaut photograph at 4K the bottom half costs
+    about 1.3x the top; the 2-thread kernel went from 1.72x to 1.88x the
+    one-thread speed with 6 bands instead of 2). Bands keep at least
+    ``MIN_BAND_ROWS`` rows so short frames are not cut finer than is worth
+    the stitching, and there are never fewer bands than threads (or rows).
+    """
+    bands = min(BANDS_PER_THREAD * threads, max(threads, rows // MIN_BAND_ROWS))
+    return max(1, min(bands, rows))
+
+
 @njit(cache=True, nogil=True)
 def band_capacity(rows, cols, min_run, min_area):
     """Most rows :func:`find_band` writes for a rows x cols band: the blobs
@@ -300,8 +318,8 @@ def _join(parent, a, b):
 
 
 @njit(cache=True, parallel=True)
-def find_blobs_banded(frame, table, min_run, min_area, x0, x1, y0, y1, n_bands, out):
-    """:func:`find_blobs` with the region cut into ``n_bands`` horizontal bands run in parallel.
+def find_blobs_banded(frame, table, min_run, min_area, x0, x1, y0, y1, n_bands, n_threads, out):
+    """:func:`find_blobs` with the region cut into ``n_bands`` horizontal bands run on ``n_threads`` threads.
 
     Each band is processed by :func:`find_band`; blobs that touch a band
     border are then stitched: runs on the two rows either side of a border
@@ -321,14 +339,20 @@ def find_blobs_banded(frame, table, min_run, min_area, x0, x1, y0, y1, n_bands, 
     bottoms = np.empty((n_bands, max_runs, 4), np.int64)
     edges = np.zeros((n_bands, 2), np.int64)
     counts = np.zeros(n_bands, np.int64)
-    for b in prange(n_bands):
-        top = y0 + b * band_rows
-        bottom = min(y1, top + band_rows)
-        if top < bottom:
-            counts[b] = find_band(
-                frame, table, min_run, min_area, x0, x1, top, bottom, b > 0, b < n_bands - 1,
-                outs[b], borders[b], tops[b], bottoms[b], edges[b],
-            )  # fmt: skip
+    # Bands are dealt to the threads in turn (thread t takes bands t, t + T,
+    # t + 2T, ...): neighbouring bands cost about the same, so with several
+    # bands per thread the threads finish together even when one half of
+    # the frame holds far more colour edges than the other.
+    n_workers = max(1, min(n_threads, n_bands))
+    for w in prange(n_workers):
+        for b in range(w, n_bands, n_workers):
+            top = y0 + b * band_rows
+            bottom = min(y1, top + band_rows)
+            if top < bottom:
+                counts[b] = find_band(
+                    frame, table, min_run, min_area, x0, x1, top, bottom, b > 0, b < n_bands - 1,
+                    outs[b], borders[b], tops[b], bottoms[b], edges[b],
+                )  # fmt: skip
     # Blob i of band b gets id offset[b] + i; join border blobs that meet across a border.
     offset = np.zeros(n_bands + 1, np.int64)
     for b in range(n_bands):
