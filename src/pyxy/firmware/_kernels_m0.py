@@ -1,5 +1,6 @@
-# mypy: disable-error-code="no-untyped-def"
-# (numba kernels take and return arrays; their numpydoc docstrings give the dtypes)
+# mypy: disable-error-code="no-untyped-def, assignment"
+# (numba kernels take and return arrays, their numpydoc docstrings give the dtypes; scalar
+# names are reused across numpy integer widths, which numba types per use)
 """numba kernels of the run-length stage: the M0 core's Qvals, and the M4's segments from them.
 
 Data flow per line pair k (0..199), quad c (0..319)::
@@ -17,8 +18,10 @@ Data flow per line pair k (0..199), quad c (0..319)::
 ``frame_scan`` does the M0 work on a Bayer frame and, when asked, the M4's
 first step on each Qval as it is made (what ``Pipeline.process_bayer``
 uses: the Qvals never go through memory again). ``run_segments`` does that
-first step on any Qval stream (what ``blobify`` uses). Both call the same
-scalar functions for the check and the segment rules, so they cannot differ.
+first step on any Qval stream (what ``blobify`` uses). Both use
+``_segment_step`` for the segment rules; ``frame_scan`` does the exact check
+in a linear form of ``_passes`` (below), and ``tests/test_firmware_scan.py``
+checks that the two give the same segments on any frame.
 
 The pair rule and the skipping are those of ``../shared/spec/pixy1-firmware.md``
 §3 (the spec's literal emulation is the definition; ``tests/firmware_oracle.py``
@@ -30,16 +33,24 @@ Speed (measured on this project's 2-core VM; see benchmarks/bench_firmware.py):
   rows, G|R<<8 on red rows; little-endian, as x86 and ARM are), and each
   quad's LUT cell is computed in 16-bit lanes, which LLVM vectorises (5 us a
   frame, against 16 us in 32-bit);
-- the table lookups are a separate loop over the row (a gather does not
-  vectorise, and fused with the arithmetic it stops that from vectorising);
-- the pair scan jumps over quads whose cell is 0 (a uint64 view of the row's
-  signatures: trailing zero bits count the zero quads of a word, and zero
-  words are skipped eight quads at a time; 7% faster on photographs than
-  testing quad by quad), and works out a Qval's sums only when it emits one,
-  from the samples themselves;
-- the exact check uses multiplications instead of divisions, and the
-  segment rules are branch-free (their outcomes are data, which a branch
-  predictor cannot learn).
+- the table lookups are separate loops over the line (a gather does not
+  vectorise, and fused with the arithmetic it stops that from vectorising:
+  the stale-quad signatures cost 33 us a frame fused, 16 us split);
+- the pair rule is not run as the firmware runs it (a loop whose branches
+  follow the colours: ~1 mispredicted branch per examined quad, 126 us a
+  frame on the astronaut scene). Every quad's next scan state is worked out
+  first, for both kinds of quad (fresh, or stale after an emitted pair),
+  with no branches, and the line is then walked as ``state = trans[state]``,
+  one load per step with no branch that depends on the image (23 us). The
+  price is a fixed ~60 us a frame for the per-quad work, so a sparse frame
+  (the synthetic scene: 8 k non-zero quads) went from 47 to 70 us while
+  the photograph (33 k) went from 144 to 99 us;
+- a Qval's sums and exact check are a branch-free loop over the emitted
+  Qvals (the check with one multiplication per bound, not two), and the
+  segment rules, a chain of dependent steps, run only over the Qvals that
+  pass (1.7 k of 7.5 k on the photograph);
+- indices are unsigned where numba would otherwise add a negative-index
+  check to every access.
 
 Output buffers are sized for the worst case by the caller (:data:`MAX_QVALS`,
 :data:`MAX_SEGMENTS`), so the kernels never check bounds.
@@ -209,6 +220,10 @@ def run_segments(q, table, miny, segs):  # pragma: no cover - compiled by numba
 # --------------------------------------------------------------------------- the M0 core
 
 
+STRIDE = 512  # a scan state is quad | stale << 9 (quads < 512)
+_EMIT = 0x8000  # flag of a transition that emits a Qval
+
+
 @njit(cache=True, nogil=True)
 def frame_scan(words, lut, out, table, miny, segs, with_segments):  # pragma: no cover - compiled by numba
     """The M0 core on one frame, and with ``with_segments`` the M4's segments as well.
@@ -223,6 +238,8 @@ def frame_scan(words, lut, out, table, miny, segs, with_segments):  # pragma: no
     out:
         int16[MAX_QVALS, 4] output: col, v, u, y per entry; line markers are
         (0, 0, 0, 0), the last entry is the end marker (col 0xffff, stored as -1).
+        Written only without ``with_segments`` (the segments are all
+        ``Pipeline.process_bayer`` needs); the count is returned either way.
     table, miny, segs:
         As for :func:`run_segments` (``segs`` int64[MAX_SEGMENTS, 4]); used
         only when ``with_segments`` is true.
@@ -230,15 +247,52 @@ def frame_scan(words, lut, out, table, miny, segs, with_segments):  # pragma: no
     Returns
     -------
     (entries, segments)
-        Entries written to ``out`` (markers included) and to ``segs``.
+        Entries of the Qval stream (markers included) and segments written to ``segs``.
+
+    How a line is scanned (see the module docstring for why):
+
+    1. per quad, vectorised: its LUT cell and signature ``sig[p]``, and the
+       signature it has when it is the stale quad after an emitted pair
+       (u from the previous quad's red-row green), ``sig[STRIDE + p]``;
+    2. ``nxt[p]``, the first quad at or after p with a non-zero signature;
+    3. per scan state (quad p, fresh or stale), vectorised: the state the
+       pair rule goes to next and whether it emits a Qval, in ``trans``;
+    4. the walk: ``state = trans[state]`` from the first non-zero quad,
+       recording the states that emit (no branch depends on the image);
+    5. per emitted Qval: its sums and the exact check; the passing ones
+       are kept;
+    6. the segment rules over the passing Qvals only. A failing Qval ends
+       the open run and changes nothing else, and the next passing Qval is
+       at least 8 columns further (Qvals are at least 4 apart), too far to
+       merge, so it ends the run anyway, with the same segment in the same
+       place. Only at the end of the frame does the failing Qval itself
+       count: a run it ends is a segment, a run still open is dropped.
     """
     low = np.uint16(0xFF)
     eight = np.uint16(8)
     bits = np.uint16(0x1F8)  # bits 8..3 of a 9-bit two's-complement difference
     three = np.uint16(3)
+    v_bits = np.uint16(63)
+    one = np.uint64(1)
     cells = np.empty(WIDTH, np.uint16)
-    sig = np.zeros(WIDTH + 8, np.uint8)  # padded: the scan may look one quad past the row
-    sig_words = sig.view(np.uint64)
+    stale_cells = np.zeros(WIDTH, np.uint16)
+    sig = np.zeros(2 * STRIDE, np.uint16)  # fresh signatures, then stale ones; 0 past the line
+    nxt = np.full(WIDTH + 8, WIDTH, np.uint16)
+    trans = np.full(2 * STRIDE, WIDTH, np.uint16)  # past the line: the end state
+    emitted = np.empty(WIDTH, np.uint16)
+    pass_col = np.empty(WIDTH, np.int64)
+    pass_sig = np.empty(WIDTH, np.int64)
+    # The exact check's bounds as linear functions of y: lo*y + adj*(y-1) = (lo+adj)*y - adj
+    # and hi*y - adj*(y-1) = (hi-adj)*y + adj, per signature and axis (one multiplication each).
+    lin = np.zeros(8 * 8, np.int64)
+    for t in range(7):
+        for axis in range(2):
+            lo, lo_adj = table[t, 4 * axis], table[t, 4 * axis + 1]
+            hi, hi_adj = table[t, 4 * axis + 2], table[t, 4 * axis + 3]
+            lin[8 * t + 4 * axis] = lo + lo_adj
+            lin[8 * t + 4 * axis + 1] = -lo_adj
+            lin[8 * t + 4 * axis + 2] = hi - hi_adj
+            lin[8 * t + 4 * axis + 3] = hi_adj
     n = 0
     ns = 0
     prev_col = np.int64(0xFFFF)
@@ -263,82 +317,124 @@ def frame_scan(words, lut, out, table, miny, segs, with_segments):  # pragma: no
         prev_sig = np.int64(0)
         blue = words[2 * k]  # B | Gb << 8
         red = words[2 * k + 1]  # Gr | R << 8
+        # 1. Cells and signatures, fresh and stale.
         for c in range(WIDTH):
             v9 = np.uint16((blue[c] & low) - (blue[c] >> eight))  # B - Gb, wrapped
             u9 = np.uint16((red[c] >> eight) - (red[c] & low))  # R - Gr, wrapped
             cells[c] = np.uint16(np.uint16((u9 & bits) << three) | np.uint16((v9 & bits) >> three))
+        for c in range(1, WIDTH):
+            u9 = np.uint16((red[c] >> eight) - (red[c - 1] & low))  # R - the previous quad's Gr
+            stale_cells[c] = np.uint16(np.uint16((u9 & bits) << three) | np.uint16(cells[c] & v_bits))
         for c in range(WIDTH):
             sig[c] = lut[cells[c]]
-        c = 0
-        stale = False
-        while c < WIDTH:
-            if stale:
-                # The quad after an emitted pair's skipped quads: its u uses the
-                # red-row green of quad c-1 (the stale sample).
-                stale = False
-                u1 = np.int32(red[c] >> eight) - np.int32(red[c - 1] & low)
-                s1 = np.int32(lut[((u1 & 0x1F8) << 3) | (np.int32(cells[c]) & 63)])
-                if s1 == 0:
-                    c += 1
-                    continue
-            else:
-                if sig[c] == 0:
-                    # Jump to the next non-zero quad: within this word by counting its
-                    # zero bytes (trailing zero bits / 8), else over whole zero words.
-                    w = sig_words[c >> 3] >> np.uint64(8 * (c & 7))
-                    if w != 0:
-                        c += np.int64(_trailing_zeros(w)) >> 3  # type: ignore[call-arg, assignment]
-                    else:
-                        c = (c | 7) + 1
-                        while c < WIDTH and sig_words[c >> 3] == 0:
-                            c += 8
-                        if c >= WIDTH:
-                            break
-                        c += np.int64(_trailing_zeros(sig_words[c >> 3])) >> 3  # type: ignore[call-arg, assignment]
-                s1 = np.int32(sig[c])
-                u1 = np.int32(red[c] >> eight) - np.int32(red[c] & low)
-            c += 1
-            if c >= WIDTH:
-                break
-            if np.int32(sig[c]) != s1:
-                c += 1
-                continue
-            b0 = np.int32(blue[c - 1] & low)
-            g0 = np.int32(blue[c - 1] >> eight)
-            b1 = np.int32(blue[c] & low)
-            g1 = np.int32(blue[c] >> eight)
-            r0 = np.int32(red[c - 1] >> eight)
-            r1 = np.int32(red[c] >> eight)
+        for c in range(WIDTH):
+            sig[STRIDE + c] = lut[stale_cells[c]]
+        # 2. The next non-zero quad.
+        q = np.uint16(WIDTH)
+        for i in range(WIDTH):
+            p = np.uint64(WIDTH - 1 - i)
+            q = np.uint16(p) if sig[p] != 0 else q
+            nxt[p] = q
+        # 3. Transitions. Fresh quad p (non-zero: the walk lands only on those): a pair
+        # with quad p+1 emits and goes to stale p+4, else the scan moves on to p+2.
+        # Stale quad p: signature 0 moves on to p+1, else as a fresh one.
+        for p in range(WIDTH):
+            s = sig[p]
+            s_next = sig[p + 1]
+            s_stale = sig[STRIDE + p]
+            skip1 = nxt[p + 1]
+            skip2 = nxt[p + 2]
+            pair_state = np.uint16((p + 4) | STRIDE | _EMIT)
+            trans[p] = pair_state if (s != 0) & (s_next == s) else skip2
+            stale_on = skip2 if s_stale != 0 else skip1
+            trans[STRIDE + p] = pair_state if (s_stale != 0) & (s_next == s_stale) else stale_on
+        # 4. The walk.
+        n_emit = 0
+        state = np.uint64(nxt[0])
+        while (state & np.uint64(STRIDE - 1)) < WIDTH:
+            e = np.uint64(trans[state])
+            emitted[n_emit] = np.uint16(state)
+            n_emit += np.int64(e >> np.uint64(15))
+            state = e & np.uint64(2 * STRIDE - 1)
+        if not with_segments:
+            for i in range(n_emit):
+                st = np.uint64(emitted[i])
+                c = (st & np.uint64(STRIDE - 1)) + one  # the pair's second quad
+                stale = st >> np.uint64(9)
+                b0 = np.int32(blue[c - one] & low)
+                g0 = np.int32(blue[c - one] >> eight)
+                b1 = np.int32(blue[c] & low)
+                g1 = np.int32(blue[c] >> eight)
+                r0 = np.int32(red[c - one] >> eight)
+                r1 = np.int32(red[c] >> eight)
+                out[n, 0] = (np.int32(c) << 3) | np.int32(sig[st])
+                out[n, 1] = b0 - g0 + b1 - g1
+                out[n, 2] = r0 - np.int32(red[c - one - stale] & low) + r1 - np.int32(red[c] & low)
+                out[n, 3] = r0 + r1 + b0 + g0 + b1 + g1
+                n += 1
+            continue
+        n += n_emit
+        # 5. Sums and the exact check of each emitted Qval.
+        n_pass = 0
+        failed = np.int64(0)
+        for i in range(n_emit):
+            st = np.uint64(emitted[i])
+            c = (st & np.uint64(STRIDE - 1)) + one
+            stale = st >> np.uint64(9)
+            s1 = np.int64(sig[st])
+            blue0 = np.int64(blue[c - one])
+            blue1 = np.int64(blue[c])
+            red0 = np.int64(red[c - one])
+            red1 = np.int64(red[c])
+            b0 = blue0 & 255
+            g0 = blue0 >> 8
+            b1 = blue1 & 255
+            g1 = blue1 >> 8
+            r0 = red0 >> 8
+            r1 = red1 >> 8
             m_v = b0 - g0 + b1 - g1
-            m_u = u1 + r1 - np.int32(red[c] & low)
+            m_u = r0 - (np.int64(red[c - one - stale]) & 255) + r1 - (red1 & 255)
             m_y = r0 + r1 + b0 + g0 + b1 + g1
-            out[n, 0] = (c << 3) | s1
-            out[n, 1] = m_v
-            out[n, 2] = m_u
-            out[n, 3] = m_y
-            n += 1
-            if with_segments:
-                t = s1 - 1
-                passes = _passes(
-                    np.int64(m_u), np.int64(m_v), np.int64(m_y), miny,
-                    table[t, 0], table[t, 1], table[t, 2], table[t, 3],
-                    table[t, 4], table[t, 5], table[t, 6], table[t, 7],
-                )  # fmt: skip
-                segs[ns, 0] = run_sig
-                segs[ns, 1] = k
-                segs[ns, 2] = run_first - 1
-                segs[ns, 3] = run_last
-                close_run, single, prev_col, prev_sig, run_sig, run_first, run_last = _segment_step(
-                    passes, np.int64(0), np.int64(c), np.int64(s1), prev_col, prev_sig, run_sig, run_first, run_last
-                )
-                ns += close_run
-                segs[ns, 0] = s1
-                segs[ns, 1] = k
-                segs[ns, 2] = c - 1
-                segs[ns, 3] = c + 1
-                ns += single
-            c += 3
-            stale = True
+            # _passes, with the bounds from ``lin``.
+            y = m_y + (m_y == 0)
+            u = m_u << 15
+            v = m_v << 15
+            t = np.uint64(s1 - 1) * np.uint64(8)
+            passes = np.int64(
+                (y >= miny)
+                & (u > lin[t] * y + lin[t + one])
+                & (u < lin[t + np.uint64(2)] * y + lin[t + np.uint64(3)])
+                & (v > lin[t + np.uint64(4)] * y + lin[t + np.uint64(5)])
+                & (v < lin[t + np.uint64(6)] * y + lin[t + np.uint64(7)])
+            )
+            pass_col[n_pass] = np.int64(c)
+            pass_sig[n_pass] = s1
+            n_pass += passes
+            failed = passes ^ 1
+        # 6. The segment rules, over the passing Qvals.
+        for j in range(n_pass):
+            c = pass_col[j]
+            s1 = pass_sig[j]
+            segs[ns, 0] = run_sig
+            segs[ns, 1] = k
+            segs[ns, 2] = run_first - 1
+            segs[ns, 3] = run_last
+            close_run, single, prev_col, prev_sig, run_sig, run_first, run_last = _segment_step(
+                np.int64(1), np.int64(0), c, s1, prev_col, prev_sig, run_sig, run_first, run_last
+            )
+            ns += close_run
+            segs[ns, 0] = s1
+            segs[ns, 1] = k
+            segs[ns, 2] = c - 1
+            segs[ns, 3] = c + 1
+            ns += single
+        close = np.int64(run_sig != 0) & failed  # the line's last Qval failed (see 6.)
+        segs[ns, 0] = run_sig
+        segs[ns, 1] = k
+        segs[ns, 2] = run_first - 1
+        segs[ns, 3] = run_last
+        ns += close
+        run_sig &= ~(-close)
     out[n, 0] = -1
     out[n, 1] = 0
     out[n, 2] = 0
