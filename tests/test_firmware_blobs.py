@@ -21,11 +21,13 @@ from pyxy.firmware import (
     FirmwareBlocks,
     FirmwareSignature,
     Params,
+    _kernels_m4,
     assembled_blobs,
     blobify,
     make_qvals,
     segments,
 )
+from pyxy.firmware.blobs import CC_BLOCK_DTYPE, NORMAL_BLOCK_DTYPE, BlobStage
 from pyxy.firmware.qvals import QVAL_OVERRUN
 from pyxy.firmware.signature import as_signature_tuple
 from pyxy.protocol.pixy1 import encode_frame
@@ -639,3 +641,119 @@ def test_exact_check_without_division_equals_c_division(values):
         if box[0] < un < box[1] and box[2] < vn < box[3] and c >= 1:
             want.append((1, row, 9, 11))
     assert seg_list(q, {1: sig}, params) == want
+
+
+# --------------------------------------------------------------------------- the box rules on their own
+
+
+@st.composite
+def box_lists(draw):
+    """Blob boxes (signature, left, right, top, bottom) crowded into a small area, grouped by signature.
+
+    Blobs are at least 3 pixels wide and 3 rows tall; gaps of 7 and 8 (the
+    combine2 and colour-code distances) and of 6 and 9 are common.
+    """
+    boxes = []
+    for _ in range(draw(st.integers(0, 40))):
+        sig = draw(st.sampled_from([1, 1, 2, 3, 4]))
+        left = draw(st.integers(0, 60))
+        top = draw(st.integers(0, 40))
+        boxes.append([sig, left, left + draw(st.integers(2, 20)), top, top + draw(st.integers(2, 20))])
+    return sorted(boxes, key=operator.itemgetter(0))
+
+
+def oracle_combine(blobs: list[list[int]]) -> None:
+    # blobify's combine, as the oracle has it inline.
+    for i in range(len(blobs)):
+        if blobs[i][0] == 0:
+            continue
+        l0, r0, t0, b0 = blobs[i][1:]
+        for j in range(i + 1, len(blobs)):
+            if blobs[j][0] == 0:
+                continue
+            lj, r, t, b = blobs[j][1:]
+            if l0 <= lj and r0 >= r and t0 <= t and b0 >= b:
+                blobs[j][0] = 0
+            elif lj <= l0 and r >= r0 and t <= t0 and b >= b0:
+                blobs[i][0] = 0
+
+
+def check_box_rules(boxes: list[list[int]], mode: int) -> list[tuple[int, ...]]:
+    """combine2, combine and processCC straight on a blob buffer, as the kernel and as the oracle.
+
+    Their pair loops skip far-apart pairs with a quick test first, which
+    must never skip a pair the firmware's rules would act on. Returns the
+    colour-code rows.
+    """
+    k = _kernels_m4
+
+    def cc_sig(s: int) -> bool:
+        return mode == 2 or s in (2, 3)
+
+    work = np.zeros(k.work_size(0), np.int32)
+    work[k.CFG_MODE] = mode
+    work[k.CFG_CC : k.CFG_CC + 8] = [cc_sig(s) for s in range(8)]
+    n = len(boxes)
+    for f in range(5):
+        work[k.BLOBS + f * k.BLOB_COLUMN : k.BLOBS + f * k.BLOB_COLUMN + n] = [b[f] for b in boxes]
+    want: list[list[int]] = []
+    for sig in sorted({b[0] for b in boxes}):
+        first = len(want)
+        want += [list(b) for b in boxes if b[0] == sig]
+        if not cc_sig(sig):
+            while oracle.combine2(want, first):
+                pass
+            while k._combine2(work, first, len(want) - first):
+                pass
+    oracle_combine(want)
+    k._combine(work, n)
+
+    def got() -> list[list[int]]:
+        return [[int(work[k.BLOBS + f * k.BLOB_COLUMN + i]) for f in range(5)] for i in range(n)]
+
+    assert got() == want
+    if not mode:
+        return []
+    want_codes = oracle.process_cc(want, cc_sig, mode)
+    out = np.zeros(k.OUT_SIZE, np.uint16)
+    n_codes = k._colour_codes(work, n, out)
+    rows = out[k.OUT_CODES : k.OUT_CODES + 6 * n_codes].view(np.int16).reshape(n_codes, 6)
+    got_codes = [tuple(int(v) for v in row) for row in rows]
+    assert got_codes == want_codes
+    assert got() == want
+    return got_codes
+
+
+@given(box_lists(), st.sampled_from([0, 1, 2, 3]))
+def test_box_rules_equal_the_oracle(boxes, mode):
+    check_box_rules(boxes, mode)
+
+
+@pytest.mark.parametrize("gap", [6, 7, 8, 9])
+@pytest.mark.parametrize("side", ["left", "right", "above", "below"])
+def test_box_rules_at_their_distances(gap, side):
+    # A second blob `gap` away from the first (edge to edge, as the rules
+    # count), on each side: combine2 joins up to 7, colour codes up to 8.
+    dx, dy = {"left": (-1, 0), "right": (1, 0), "above": (0, -1), "below": (0, 1)}[side]
+    a = [20, 30, 30, 40]  # left, right, top, bottom
+    b = [a[0] + dx * (10 + gap), a[1] + dx * (10 + gap), a[2] + dy * (10 + gap), a[3] + dy * (10 + gap)]
+    assert check_box_rules([[1, *a], [1, *b]], 1) == []
+    for mode in (1, 3):
+        codes = check_box_rules([[2, *a], [3, *b]], mode)
+        assert len(codes) == (gap <= 8)
+
+
+def test_blocks_of_a_frame_are_read_only_arrays():
+    stage = BlobStage(SIGS, P1, 10)
+    empty = stage.blocks(0)
+    assert len(empty) == 0
+    assert not empty.dropped
+    q = make_qvals([run(10, 14), run(10, 14), run(10, 14)])
+    got = check_oracle(q, SIGS, P1)
+    assert got.normal.dtype == NORMAL_BLOCK_DTYPE
+    assert got.color_codes.dtype == CC_BLOCK_DTYPE
+    for blocks in (empty, got):
+        for array in (blocks.normal, blocks.color_codes):
+            assert not array.flags.writeable
+            with pytest.raises(ValueError, match="read-only"):
+                array[...] = 0

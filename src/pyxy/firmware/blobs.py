@@ -99,6 +99,12 @@ ASSEMBLED_DTYPE = np.dtype(
 _MAX_LINES = 200
 _MAX_COLUMN = 319
 
+# Frames without blocks share these (read-only, so sharing is safe).
+_NO_NORMAL = np.empty(0, NORMAL_BLOCK_DTYPE)
+_NO_NORMAL.setflags(write=False)
+_NO_CODES = np.empty(0, CC_BLOCK_DTYPE)
+_NO_CODES.setflags(write=False)
+
 
 def _block_rows(normal: np.ndarray, codes: np.ndarray) -> np.ndarray:
     """Both kinds of block as ``BLOCK_DTYPE`` rows in wire order, with the firmware's formulas."""
@@ -167,6 +173,16 @@ class FirmwareBlocks(Sequence[Block]):
         self.color_codes = color_codes
         self.dropped = dropped
         self._blocks: Blocks | None = None  # built on first use: process_bayer() stays cheap
+
+    @classmethod
+    def _wrap(cls, normal: np.ndarray, color_codes: np.ndarray) -> FirmwareBlocks:
+        """Unchecked: read-only 1-D arrays of the two dtypes (what BlobStage.blocks makes; saves ~0.4 us)."""
+        self = cls.__new__(cls)
+        self.normal = normal
+        self.color_codes = color_codes
+        self.dropped = False
+        self._blocks = None
+        return self
 
     @classmethod
     def empty(cls, *, dropped: bool = False) -> FirmwareBlocks:
@@ -295,12 +311,15 @@ class BlobStage:
         area = params.min_block_area
         self._min_area = area - (1 << 32) if area >= 1 << 31 else area  # the firmware's (int) cast
         self.segs = np.empty((0, 4), np.int64)
-        self.pool = np.empty((0, _kernels_m4.N_FIELDS), np.int64)
+        self.work = np.zeros(_kernels_m4.work_size(0), np.int32)
+        k = _kernels_m4
+        self.work[k.CFG_MODE] = int(params.color_code_mode)
+        self.work[k.CFG_MAX_BLOBS] = params.effective_max_blocks
+        self.work[k.CFG_MAX_PER_MODEL] = params.max_blocks_per_signature
+        self.work[k.CFG_MIN_AREA] = self._min_area
+        self.work[k.CFG_CC : k.CFG_CC + CL_NUM_SIGNATURES + 1] = self._cc
         self.reserve(capacity)
-        self._blobs = np.empty((_kernels_m4.MAX_BLOBS, 5), np.int64)
-        self._codes = np.empty((_kernels_m4.MAX_BLOBS, 6), np.int64)
-        self._out_blobs = np.empty((_kernels_m4.MAX_BLOBS, 5), np.uint16)
-        self._out_codes = np.empty((_kernels_m4.MAX_BLOBS, 6), np.int16)
+        self._out = np.zeros(_kernels_m4.OUT_SIZE, np.uint16)
 
     def reserve(self, n_qvals: int) -> None:
         """Size ``segs`` and ``pool`` for ``n_qvals`` Qvals.
@@ -312,7 +331,9 @@ class BlobStage:
         need = 2 * n_qvals + 203
         if self.segs.shape[0] < need:
             self.segs = np.empty((need, 4), np.int64)
-            self.pool = np.empty((need, _kernels_m4.N_FIELDS), np.int64)
+            work = np.zeros(_kernels_m4.work_size(need), np.int32)
+            work[: _kernels_m4.POOL] = self.work[: _kernels_m4.POOL]  # the parameters
+            self.work = work
 
     def segments_of(self, raw: np.ndarray, n_qvals: int) -> tuple[int, int]:
         """Run-length analysis of a validated stream into ``segs``: (segments, end marker)."""
@@ -322,24 +343,17 @@ class BlobStage:
 
     def blocks(self, n_segs: int) -> FirmwareBlocks:
         """The blocks of the ``n_segs`` segments in ``segs`` (assembly, blobify, colour codes)."""
-        p = self.params
-        n, n_codes = _kernels_m4.blob_stage(
-            self.segs,
-            n_segs,
-            self._cc,
-            int(p.color_code_mode),
-            p.effective_max_blocks,
-            p.max_blocks_per_signature,
-            self._min_area,
-            self.pool,
-            self._blobs,
-            self._codes,
-            self._out_blobs,
-            self._out_codes,
-        )
-        normal = self._out_blobs[:n].copy().view(NORMAL_BLOCK_DTYPE).reshape(n)
-        codes = self._out_codes[:n_codes].copy().view(CC_BLOCK_DTYPE).reshape(n_codes)
-        return FirmwareBlocks(normal, codes)
+        # The parameters are in ``work`` already; the rows come back as bytes
+        # (frombuffer of tobytes: ~0.3 us, read-only; copy().view() took ~0.7 us an array).
+        n, n_codes = _kernels_m4.blob_stage(self.segs, n_segs, self.work, self._out)
+        out = self._out
+        normal = np.frombuffer(out[: 5 * n].tobytes(), NORMAL_BLOCK_DTYPE) if n else _NO_NORMAL
+        if n_codes:
+            start = _kernels_m4.OUT_CODES
+            codes = np.frombuffer(out[start : start + 6 * n_codes].tobytes(), CC_BLOCK_DTYPE)
+        else:
+            codes = _NO_CODES
+        return FirmwareBlocks._wrap(normal, codes)
 
     def run(self, raw: np.ndarray, n_qvals: int) -> FirmwareBlocks:
         """Blocks of a validated stream (``check_qvals``'s output)."""
@@ -418,20 +432,16 @@ def assembled_blobs(qvals: Any, signatures: Any, params: Params | None = None) -
     count, end = stage.segments_of(raw, n)
     if end == QVAL_OVERRUN:
         return np.empty(0, ASSEMBLED_DTYPE)
-    heads = np.empty((5, 7), np.int64)
-    _kernels_m4.assemble(stage.segs, count, heads, stage.pool)
+    k = _kernels_m4
+    work = stage.work
+    k.assemble(stage.segs, count, work)
     rows = []
-    pool = stage.pool
     for s in range(CL_NUM_SIGNATURES):
-        for b in _kernels_m4.sorted_finished(heads[_kernels_m4.FINISHED, s], pool):
+        b, length = k.sort_finished(work[k.FINISHED + s], work)
+        for _ in range(length):
+            p = k.POOL + (b << k.SHIFT)
             rows.append(
-                (
-                    s + 1,
-                    pool[b, _kernels_m4.AREA],
-                    pool[b, _kernels_m4.LEFT],
-                    pool[b, _kernels_m4.RIGHT],
-                    pool[b, _kernels_m4.TOP],
-                    pool[b, _kernels_m4.LB_ROW],
-                )
+                (s + 1, work[p + k.AREA], work[p + k.LEFT], work[p + k.RIGHT], work[p + k.TOP], work[p + k.LB_ROW])
             )
+            b = work[p + k.NEXT]
     return np.array(rows, dtype=ASSEMBLED_DTYPE)
