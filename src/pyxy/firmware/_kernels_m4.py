@@ -81,6 +81,11 @@ AREA = 10  # pixel count: the sum of its segments' lengths
 SHIFT = 4
 STRIDE = 1 << SHIFT
 
+# Indices into ``work`` are cast to unsigned: numba makes every signed index
+# wrap around (a negative one counts from the end), a compare and select on
+# each access, and that alone kept the pair loops from being vectorised.
+_u = np.uint64
+
 NIL = -1
 INVALID_ROW = 0x1FF  # SSegment::invalid_row (a 9-bit row field)
 
@@ -106,7 +111,9 @@ B_TOP = 3
 B_BOTTOM = 4
 CLUMP = BLOBS + 5 * BLOB_COLUMN  # processCC scratch: members, kept, area, dist (16 words each)
 CANDIDATES = CLUMP + 64  # blobs of colour-code signatures, in order
-POOL = CANDIDATES + BLOB_COLUMN  # blob rows, one per new blob
+CAND_BOXES = CANDIDATES + BLOB_COLUMN  # their boxes, like BLOBS (the model column unused)
+NEAR = CAND_BOXES + 5 * BLOB_COLUMN  # _mark_near's flags, one per blob
+POOL = NEAR + BLOB_COLUMN  # blob rows, one per new blob
 
 # The ``out`` array (uint16): normal rows (BlobA, 5 words), then colour-code rows (BlobB, 6 words).
 OUT_CODES = 5 * MAX_BLOBS
@@ -152,11 +159,11 @@ def assemble(segs, n_segs, work):  # pragma: no cover - compiled by numba
         words (blob b's row starts at ``POOL + (b << SHIFT)``).
     """
     for s in range(7):
-        work[ACTIVE + s] = NIL
-        work[CURRENT + s] = NIL
-        work[PREVIOUS + s] = NIL
-        work[ROW + s] = -1
-        work[FINISHED + s] = NIL
+        work[_u(ACTIVE + s)] = NIL
+        work[_u(CURRENT + s)] = NIL
+        work[_u(PREVIOUS + s)] = NIL
+        work[_u(ROW + s)] = -1
+        work[_u(FINISHED + s)] = NIL
     used = 0
     for i in range(n_segs):
         s = segs[i, 0] - 1
@@ -168,8 +175,8 @@ def assemble(segs, n_segs, work):  # pragma: no cover - compiled by numba
         # NIL for the list head, a blob index for that blob's next field,
         # or -2 for nothing to check.
         check = -2
-        if row != work[ROW + s]:
-            work[ROW + s] = row
+        if row != work[_u(ROW + s)]:
+            work[_u(ROW + s)] = row
             check = NIL
             phase = _REWIND
         else:
@@ -180,108 +187,108 @@ def assemble(segs, n_segs, work):  # pragma: no cover - compiled by numba
                 # (pushed on the finished list if 3 or more rows tall, else deleted).
                 field = ACTIVE + s if check == NIL else POOL + (check << SHIFT) + NEXT
                 while True:
-                    b = work[field]
+                    b = work[_u(field)]
                     if b == NIL:
                         break
                     p = POOL + (b << SHIFT)
-                    if work[p + NB_ROW] != INVALID_ROW:  # CBlob::NewRow
-                        work[p + LB_ROW] = work[p + NB_ROW]
-                        work[p + LB_START] = work[p + NB_START]
-                        work[p + LB_END] = work[p + NB_END]
-                        work[p + NB_ROW] = INVALID_ROW
-                    if row - work[p + LB_ROW] <= 1:
+                    if work[_u(p + NB_ROW)] != INVALID_ROW:  # CBlob::NewRow
+                        work[_u(p + LB_ROW)] = work[_u(p + NB_ROW)]
+                        work[_u(p + LB_START)] = work[_u(p + NB_START)]
+                        work[_u(p + LB_END)] = work[_u(p + NB_END)]
+                        work[_u(p + NB_ROW)] = INVALID_ROW
+                    if row - work[_u(p + LB_ROW)] <= 1:
                         break
-                    work[field] = work[p + NEXT]
-                    if work[p + LB_ROW] - work[p + TOP] > 1:
-                        work[p + NEXT] = work[FINISHED + s]
-                        work[FINISHED + s] = b
+                    work[_u(field)] = work[_u(p + NEXT)]
+                    if work[_u(p + LB_ROW)] - work[_u(p + TOP)] > 1:
+                        work[_u(p + NEXT)] = work[_u(FINISHED + s)]
+                        work[_u(FINISHED + s)] = b
                 check = -2
                 if phase == _REWIND:
-                    work[PREVIOUS + s] = NIL
-                    work[CURRENT + s] = work[ACTIVE + s]
+                    work[_u(PREVIOUS + s)] = NIL
+                    work[_u(CURRENT + s)] = work[_u(ACTIVE + s)]
                     phase = _SCAN
-                    if work[CURRENT + s] != NIL:
-                        check = work[CURRENT + s]
+                    if work[_u(CURRENT + s)] != NIL:
+                        check = work[_u(CURRENT + s)]
                         continue
             if phase == _SCAN:
-                cur = work[CURRENT + s]
+                cur = work[_u(CURRENT + s)]
                 q = POOL + (cur << SHIFT)
-                if cur == NIL or end < work[q + LB_START]:
+                if cur == NIL or end < work[_u(q + LB_START)]:
                     phase = _INSERT
-                elif start > work[q + LB_END]:
+                elif start > work[_u(q + LB_END)]:
                     # Entirely right of this blob's span: advance to the next blob.
-                    work[PREVIOUS + s] = cur
-                    work[CURRENT + s] = work[q + NEXT]
-                    if work[CURRENT + s] != NIL:
-                        check = work[CURRENT + s]
+                    work[_u(PREVIOUS + s)] = cur
+                    work[_u(CURRENT + s)] = work[_u(q + NEXT)]
+                    if work[_u(CURRENT + s)] != NIL:
+                        check = work[_u(CURRENT + s)]
                     continue
                 else:
                     # CBlob::Add: box, the row's span (first start .. last end), area.
-                    if start < work[q + LEFT]:
-                        work[q + LEFT] = start
-                    if row < work[q + TOP]:
-                        work[q + TOP] = row
-                    if end > work[q + RIGHT]:
-                        work[q + RIGHT] = end
-                    if work[q + NB_ROW] == INVALID_ROW:
-                        work[q + NB_ROW] = row
-                        work[q + NB_START] = start
-                    work[q + NB_END] = end
-                    work[q + AREA] += end - start + 1
+                    if start < work[_u(q + LEFT)]:
+                        work[_u(q + LEFT)] = start
+                    if row < work[_u(q + TOP)]:
+                        work[_u(q + TOP)] = row
+                    if end > work[_u(q + RIGHT)]:
+                        work[_u(q + RIGHT)] = end
+                    if work[_u(q + NB_ROW)] == INVALID_ROW:
+                        work[_u(q + NB_ROW)] = row
+                        work[_u(q + NB_START)] = start
+                    work[_u(q + NB_END)] = end
+                    work[_u(q + AREA)] += end - start + 1
                     phase = _MERGE
             if phase == _MERGE:
-                other = work[q + NEXT]
+                other = work[_u(q + NEXT)]
                 o = POOL + (other << SHIFT)
-                if other == NIL or end < work[o + LB_START]:
+                if other == NIL or end < work[_u(o + LB_START)]:
                     phase = _DONE
                     continue
                 # Assimilate: the next blob's span is reached too; it joins this one.
-                work[q + NEXT] = work[o + NEXT]
-                work[q + AREA] += work[o + AREA]
-                if work[o + LEFT] < work[q + LEFT]:
-                    work[q + LEFT] = work[o + LEFT]
-                if work[o + TOP] < work[q + TOP]:
-                    work[q + TOP] = work[o + TOP]
-                if work[o + RIGHT] > work[q + RIGHT]:
-                    work[q + RIGHT] = work[o + RIGHT]
-                if work[o + LB_END] > work[q + LB_END]:
-                    work[q + LB_END] = work[o + LB_END]
+                work[_u(q + NEXT)] = work[_u(o + NEXT)]
+                work[_u(q + AREA)] += work[_u(o + AREA)]
+                if work[_u(o + LEFT)] < work[_u(q + LEFT)]:
+                    work[_u(q + LEFT)] = work[_u(o + LEFT)]
+                if work[_u(o + TOP)] < work[_u(q + TOP)]:
+                    work[_u(q + TOP)] = work[_u(o + TOP)]
+                if work[_u(o + RIGHT)] > work[_u(q + RIGHT)]:
+                    work[_u(q + RIGHT)] = work[_u(o + RIGHT)]
+                if work[_u(o + LB_END)] > work[_u(q + LB_END)]:
+                    work[_u(q + LB_END)] = work[_u(o + LB_END)]
                 check = cur
                 continue
             if phase == _INSERT:
                 b = used
                 used += 1
                 p = POOL + (b << SHIFT)
-                work[p + LEFT] = start
-                work[p + TOP] = row
-                work[p + RIGHT] = end
-                work[p + AREA] = end - start + 1
-                work[p + LB_ROW] = INVALID_ROW
-                work[p + LB_START] = 0
-                work[p + LB_END] = 0
-                work[p + NB_ROW] = row
-                work[p + NB_START] = start
-                work[p + NB_END] = end
-                work[p + NEXT] = work[CURRENT + s]
-                if work[PREVIOUS + s] == NIL:
-                    work[ACTIVE + s] = b
+                work[_u(p + LEFT)] = start
+                work[_u(p + TOP)] = row
+                work[_u(p + RIGHT)] = end
+                work[_u(p + AREA)] = end - start + 1
+                work[_u(p + LB_ROW)] = INVALID_ROW
+                work[_u(p + LB_START)] = 0
+                work[_u(p + LB_END)] = 0
+                work[_u(p + NB_ROW)] = row
+                work[_u(p + NB_START)] = start
+                work[_u(p + NB_END)] = end
+                work[_u(p + NEXT)] = work[_u(CURRENT + s)]
+                if work[_u(PREVIOUS + s)] == NIL:
+                    work[_u(ACTIVE + s)] = b
                 else:
-                    work[POOL + (work[PREVIOUS + s] << SHIFT) + NEXT] = b
-                work[PREVIOUS + s] = b
+                    work[_u(POOL + (work[_u(PREVIOUS + s)] << SHIFT) + NEXT)] = b
+                work[_u(PREVIOUS + s)] = b
                 phase = _DONE
     # EndFrame: every active blob, left to right, is pushed on the finished list.
     for s in range(7):
-        while work[ACTIVE + s] != NIL:
-            b = work[ACTIVE + s]
+        while work[_u(ACTIVE + s)] != NIL:
+            b = work[_u(ACTIVE + s)]
             p = POOL + (b << SHIFT)
-            if work[p + NB_ROW] != INVALID_ROW:
-                work[p + LB_ROW] = work[p + NB_ROW]
-                work[p + LB_START] = work[p + NB_START]
-                work[p + LB_END] = work[p + NB_END]
-                work[p + NB_ROW] = INVALID_ROW
-            work[ACTIVE + s] = work[p + NEXT]
-            work[p + NEXT] = work[FINISHED + s]
-            work[FINISHED + s] = b
+            if work[_u(p + NB_ROW)] != INVALID_ROW:
+                work[_u(p + LB_ROW)] = work[_u(p + NB_ROW)]
+                work[_u(p + LB_START)] = work[_u(p + NB_START)]
+                work[_u(p + LB_END)] = work[_u(p + NB_END)]
+                work[_u(p + NB_ROW)] = INVALID_ROW
+            work[_u(ACTIVE + s)] = work[_u(p + NEXT)]
+            work[_u(p + NEXT)] = work[_u(FINISHED + s)]
+            work[_u(FINISHED + s)] = b
 
 
 @njit(cache=True, nogil=True)
@@ -298,7 +305,7 @@ def sort_finished(head, work):  # pragma: no cover - compiled by numba
     b = head
     while b != NIL:
         n += 1
-        b = work[POOL + (b << SHIFT) + NEXT]
+        b = work[_u(POOL + (b << SHIFT) + NEXT)]
     if n < 2:
         return head, n
     n1 = n // 2
@@ -306,7 +313,7 @@ def sort_finished(head, work):  # pragma: no cover - compiled by numba
     h1 = head
     h2 = head
     for _ in range(n1):
-        h2 = work[POOL + (h2 << SHIFT) + NEXT]
+        h2 = work[_u(POOL + (h2 << SHIFT) + NEXT)]
     block = 1
     while n2 > 0:
         i1 = 0
@@ -324,19 +331,23 @@ def sort_finished(head, work):  # pragma: no cover - compiled by numba
             left2 = block
             while True:
                 if left1 > 0 and i1 < n1:
-                    if left2 > 0 and i2 < n2 and work[POOL + (h2 << SHIFT) + AREA] > work[POOL + (h1 << SHIFT) + AREA]:
+                    if (
+                        left2 > 0
+                        and i2 < n2
+                        and work[_u(POOL + (h2 << SHIFT) + AREA)] > work[_u(POOL + (h1 << SHIFT) + AREA)]
+                    ):
                         item = h2
-                        h2 = work[POOL + (h2 << SHIFT) + NEXT]
+                        h2 = work[_u(POOL + (h2 << SHIFT) + NEXT)]
                         i2 += 1
                         left2 -= 1
                     else:
                         item = h1
-                        h1 = work[POOL + (h1 << SHIFT) + NEXT]
+                        h1 = work[_u(POOL + (h1 << SHIFT) + NEXT)]
                         i1 += 1
                         left1 -= 1
                 elif left2 > 0 and i2 < n2:
                     item = h2
-                    h2 = work[POOL + (h2 << SHIFT) + NEXT]
+                    h2 = work[_u(POOL + (h2 << SHIFT) + NEXT)]
                     i2 += 1
                     left2 -= 1
                 else:
@@ -345,14 +356,14 @@ def sort_finished(head, work):  # pragma: no cover - compiled by numba
                     if m1 == 0:
                         new1 = item
                     else:
-                        work[POOL + (tail1 << SHIFT) + NEXT] = item
+                        work[_u(POOL + (tail1 << SHIFT) + NEXT)] = item
                     tail1 = item
                     m1 += 1
                 else:
                     if m2 == 0:
                         new2 = item
                     else:
-                        work[POOL + (tail2 << SHIFT) + NEXT] = item
+                        work[_u(POOL + (tail2 << SHIFT) + NEXT)] = item
                     tail2 = item
                     m2 += 1
             to_first = not to_first
@@ -368,52 +379,68 @@ def sort_finished(head, work):  # pragma: no cover - compiled by numba
 
 
 @njit(cache=True, nogil=True)
+def _mark_near(work, boxes, j0, j1, left, right, top, bottom):  # pragma: no cover - compiled by numba
+    # NEAR[j] = whether valid blob j of the BLOBS-like block at ``boxes``
+    # meets the box (left, right, top, bottom), for j0 <= j < j1; returns
+    # how many do. Branch-free and vectorised (see the module docstring).
+    hits = 0
+    for j in range(j0, j1):
+        near = (
+            (work[_u(boxes + B_RIGHT * BLOB_COLUMN + j)] >= left)
+            & (work[_u(boxes + B_LEFT * BLOB_COLUMN + j)] <= right)
+            & (work[_u(boxes + B_BOTTOM * BLOB_COLUMN + j)] >= top)
+            & (work[_u(boxes + B_TOP * BLOB_COLUMN + j)] <= bottom)
+            & (work[_u(boxes + B_MODEL * BLOB_COLUMN + j)] != 0)
+        )
+        work[_u(NEAR + j)] = near
+        hits += near
+    return hits
+
+
+@njit(cache=True, nogil=True)
 def _combine2(work, first, count):  # pragma: no cover - compiled by numba
     # Each later blob j close to one side of blob i extends that one side of
     # i and is dropped. i's own box is read once per i (stale afterwards).
     # Any of the four cases needs the boxes to meet once i's is grown by
     # MAX_MERGE_DIST on each side (boxes have left <= right, top <= bottom):
-    # that branch-free test turns away almost every pair.
+    # _mark_near finds those j first.
     invalid = 0
     model = BLOBS + B_MODEL * BLOB_COLUMN
     lefts = BLOBS + B_LEFT * BLOB_COLUMN
     rights = BLOBS + B_RIGHT * BLOB_COLUMN
     tops = BLOBS + B_TOP * BLOB_COLUMN
     bottoms = BLOBS + B_BOTTOM * BLOB_COLUMN
-    for i in range(first, first + count):
-        if work[model + i] == 0:
+    end = first + count
+    for i in range(first, end):
+        if work[_u(model + i)] == 0:
             continue
-        left0 = work[lefts + i]
-        right0 = work[rights + i]
-        top0 = work[tops + i]
-        bottom0 = work[bottoms + i]
-        for j in range(i + 1, first + count):
-            left = work[lefts + j]
-            right = work[rights + j]
-            top = work[tops + j]
-            bottom = work[bottoms + j]
-            near = (
-                (right >= left0 - MAX_MERGE_DIST)
-                & (left <= right0 + MAX_MERGE_DIST)
-                & (bottom >= top0 - MAX_MERGE_DIST)
-                & (top <= bottom0 + MAX_MERGE_DIST)
-                & (work[model + j] != 0)
-            )
-            if not near:
+        left0 = work[_u(lefts + i)]
+        right0 = work[_u(rights + i)]
+        top0 = work[_u(tops + i)]
+        bottom0 = work[_u(bottoms + i)]
+        d = MAX_MERGE_DIST
+        if _mark_near(work, BLOBS, i + 1, end, left0 - d, right0 + d, top0 - d, bottom0 + d) == 0:
+            continue
+        for j in range(i + 1, end):
+            if work[_u(NEAR + j)] == 0:
                 continue
+            left = work[_u(lefts + j)]
+            right = work[_u(rights + j)]
+            top = work[_u(tops + j)]
+            bottom = work[_u(bottoms + j)]
             rows_touch = (top0 <= top and top <= bottom0) or (top0 <= bottom and bottom <= bottom0)
             cols_touch = (left0 <= left and left <= right0) or (left0 <= right and right <= right0)
             if left <= left0 and left0 - right <= MAX_MERGE_DIST and rows_touch:
-                work[lefts + i] = left
+                work[_u(lefts + i)] = left
             elif right >= right0 and left - right0 <= MAX_MERGE_DIST and rows_touch:
-                work[rights + i] = right
+                work[_u(rights + i)] = right
             elif top <= top0 and top0 - bottom <= MAX_MERGE_DIST and cols_touch:
-                work[tops + i] = top
+                work[_u(tops + i)] = top
             elif bottom >= bottom0 and top - bottom0 <= MAX_MERGE_DIST and cols_touch:
-                work[bottoms + i] = bottom
+                work[_u(bottoms + i)] = bottom
             else:
                 continue
-            work[model + j] = 0
+            work[_u(model + j)] = 0
             invalid += 1
     return invalid
 
@@ -421,7 +448,7 @@ def _combine2(work, first, count):  # pragma: no cover - compiled by numba
 @njit(cache=True, nogil=True)
 def _combine(work, count):  # pragma: no cover - compiled by numba
     # A box inside another one is dropped (of two equal boxes, the later one).
-    # Either containment needs the boxes to overlap: a branch-free test first.
+    # Either containment needs the boxes to meet: _mark_near finds those j first.
     invalid = 0
     model = BLOBS + B_MODEL * BLOB_COLUMN
     lefts = BLOBS + B_LEFT * BLOB_COLUMN
@@ -429,25 +456,26 @@ def _combine(work, count):  # pragma: no cover - compiled by numba
     tops = BLOBS + B_TOP * BLOB_COLUMN
     bottoms = BLOBS + B_BOTTOM * BLOB_COLUMN
     for i in range(count):
-        if work[model + i] == 0:
+        if work[_u(model + i)] == 0:
             continue
-        left0 = work[lefts + i]
-        right0 = work[rights + i]
-        top0 = work[tops + i]
-        bottom0 = work[bottoms + i]
+        left0 = work[_u(lefts + i)]
+        right0 = work[_u(rights + i)]
+        top0 = work[_u(tops + i)]
+        bottom0 = work[_u(bottoms + i)]
+        if _mark_near(work, BLOBS, i + 1, count, left0, right0, top0, bottom0) == 0:
+            continue
         for j in range(i + 1, count):
-            left = work[lefts + j]
-            right = work[rights + j]
-            top = work[tops + j]
-            bottom = work[bottoms + j]
-            overlap = (right >= left0) & (left <= right0) & (bottom >= top0) & (top <= bottom0) & (work[model + j] != 0)
-            if not overlap:
+            if work[_u(NEAR + j)] == 0:
                 continue
+            left = work[_u(lefts + j)]
+            right = work[_u(rights + j)]
+            top = work[_u(tops + j)]
+            bottom = work[_u(bottoms + j)]
             if left0 <= left and right0 >= right and top0 <= top and bottom0 >= bottom:
-                work[model + j] = 0
+                work[_u(model + j)] = 0
                 invalid += 1
             elif left <= left0 and right >= right0 and top <= top0 and bottom >= bottom0:
-                work[model + i] = 0
+                work[_u(model + i)] = 0
                 invalid += 1
     return invalid
 
@@ -480,17 +508,7 @@ def _gap(left0, right0, top0, bottom0, left1, right1, top1, bottom1):  # pragma:
 @njit(cache=True, nogil=True)
 def _close(ma, la, ra, ta, ba, mb, lb, rb, tb, bb, cc_a, cc_b):  # pragma: no cover - compiled by numba
     # closeby: two valid blobs with different models, both of colour-code
-    # signatures (cc_a, cc_b), at most MAX_CODED_DIST apart. Meeting spans
-    # overlap, so a gap that small needs the boxes to meet once grown by
-    # MAX_CODED_DIST: a branch-free test of that first.
-    near = (
-        (rb >= la - MAX_CODED_DIST)
-        & (lb <= ra + MAX_CODED_DIST)
-        & (bb >= ta - MAX_CODED_DIST)
-        & (tb <= ba + MAX_CODED_DIST)
-    )
-    if not near:
-        return False
+    # signatures (cc_a, cc_b), at most MAX_CODED_DIST apart.
     if ma == 0 or mb == 0 or ma == mb or not cc_a or not cc_b:
         return False
     return _gap(la, ra, ta, ba, lb, rb, tb, bb) <= MAX_CODED_DIST
@@ -511,6 +529,9 @@ def _colour_codes(work, count, out):  # pragma: no cover - compiled by numba
     Only blobs of colour-code signatures can be close, get tags or join a
     clump, and a blob keeps its signature bits and stays valid until pass 3:
     the passes loop over those candidates (in order) instead of all blobs.
+    Two blobs at most MAX_CODED_DIST apart (the spans the gap is measured
+    across overlap) meet once one is grown by that much: passes 1 and 2 find
+    those pairs with _mark_near on a copy of the candidates' boxes first.
     """
     model = BLOBS + B_MODEL * BLOB_COLUMN
     lefts = BLOBS + B_LEFT * BLOB_COLUMN
@@ -519,58 +540,76 @@ def _colour_codes(work, count, out):  # pragma: no cover - compiled by numba
     bottoms = BLOBS + B_BOTTOM * BLOB_COLUMN
     n_cand = 0
     for k in range(count):
-        m = work[model + k]
-        work[CANDIDATES + n_cand] = k
-        n_cand += (m != 0) & (work[CFG_CC + (m & 7)] != 0)
+        m = work[_u(model + k)]
+        work[_u(CANDIDATES + n_cand)] = k
+        work[_u(CAND_BOXES + B_MODEL * BLOB_COLUMN + n_cand)] = 1
+        work[_u(CAND_BOXES + B_LEFT * BLOB_COLUMN + n_cand)] = work[_u(lefts + k)]
+        work[_u(CAND_BOXES + B_RIGHT * BLOB_COLUMN + n_cand)] = work[_u(rights + k)]
+        work[_u(CAND_BOXES + B_TOP * BLOB_COLUMN + n_cand)] = work[_u(tops + k)]
+        work[_u(CAND_BOXES + B_BOTTOM * BLOB_COLUMN + n_cand)] = work[_u(bottoms + k)]
+        n_cand += (m != 0) & (work[_u(CFG_CC + (m & 7))] != 0)
     tags = 0
+    d = MAX_CODED_DIST
     # Pass 1: tag close pairs; a tagged blob passes its tag to an untagged neighbour.
     # Closeness depends on the models, which tagging changes: read afresh per pair.
     for ci in range(n_cand):
-        i = work[CANDIDATES + ci]
-        li = work[lefts + i]
-        ri = work[rights + i]
-        ti = work[tops + i]
-        bi = work[bottoms + i]
+        i = work[_u(CANDIDATES + ci)]
+        li = work[_u(lefts + i)]
+        ri = work[_u(rights + i)]
+        ti = work[_u(tops + i)]
+        bi = work[_u(bottoms + i)]
+        if _mark_near(work, CAND_BOXES, ci + 1, n_cand, li - d, ri + d, ti - d, bi + d) == 0:
+            continue
         for cj in range(ci + 1, n_cand):
-            j = work[CANDIDATES + cj]
-            mi = work[model + i]
-            mj = work[model + j]
+            if work[_u(NEAR + cj)] == 0:
+                continue
+            j = work[_u(CANDIDATES + cj)]
+            mi = work[_u(model + i)]
+            mj = work[_u(model + j)]
             if not _close(
                 mi, li, ri, ti, bi,
-                mj, work[lefts + j], work[rights + j], work[tops + j], work[bottoms + j],
-                work[CFG_CC + (mi & 7)], work[CFG_CC + (mj & 7)],
+                mj, work[_u(lefts + j)], work[_u(rights + j)], work[_u(tops + j)], work[_u(bottoms + j)],
+                work[_u(CFG_CC + (mi & 7))], work[_u(CFG_CC + (mj & 7))],
             ):  # fmt: skip
                 continue
             if mi <= 7 and mj <= 7:
                 tags += 1
-                work[model + i] = mi | (tags << 3)
-                work[model + j] = mj | (tags << 3)
+                work[_u(model + i)] = mi | (tags << 3)
+                work[_u(model + j)] = mj | (tags << 3)
             elif mi > 7 and mj <= 7:
-                work[model + j] = mj | (mi & 0xFFF8)
+                work[_u(model + j)] = mj | (mi & 0xFFF8)
             elif mj > 7 and mi <= 7:
-                work[model + i] = mi | (mj & 0xFFF8)
+                work[_u(model + i)] = mi | (mj & 0xFFF8)
     # Pass 2: clumps with a close pair across them become one clump.
     for ci in range(n_cand):
-        i = work[CANDIDATES + ci]
-        if work[model + i] <= 7:
+        i = work[_u(CANDIDATES + ci)]
+        if work[_u(model + i)] <= 7:
             continue
-        tag = work[model + i] & 0xFFF8
+        tag = work[_u(model + i)] & 0xFFF8
+        li = work[_u(lefts + i)]
+        ri = work[_u(rights + i)]
+        ti = work[_u(tops + i)]
+        bi = work[_u(bottoms + i)]
+        if _mark_near(work, CAND_BOXES, ci + 1, n_cand, li - d, ri + d, ti - d, bi + d) == 0:
+            continue
         for cj in range(ci + 1, n_cand):
-            j = work[CANDIDATES + cj]
-            mi = work[model + i]
-            mj = work[model + j]
+            if work[_u(NEAR + cj)] == 0:
+                continue
+            j = work[_u(CANDIDATES + cj)]
+            mi = work[_u(model + i)]
+            mj = work[_u(model + j)]
             if mj <= 7:
                 continue
             other = mj & 0xFFF8
             if tag != other and _close(
-                mi, work[lefts + i], work[rights + i], work[tops + i], work[bottoms + i],
-                mj, work[lefts + j], work[rights + j], work[tops + j], work[bottoms + j],
-                work[CFG_CC + (mi & 7)], work[CFG_CC + (mj & 7)],
+                mi, li, ri, ti, bi,
+                mj, work[_u(lefts + j)], work[_u(rights + j)], work[_u(tops + j)], work[_u(bottoms + j)],
+                work[_u(CFG_CC + (mi & 7))], work[_u(CFG_CC + (mj & 7))],
             ):  # fmt: skip
                 for ck in range(n_cand):
-                    k = work[CANDIDATES + ck]
-                    if work[model + k] & 0xFFF8 == other:
-                        work[model + k] = (work[model + k] & 7) | tag
+                    k = work[_u(CANDIDATES + ck)]
+                    if work[_u(model + k)] & 0xFFF8 == other:
+                        work[_u(model + k)] = (work[_u(model + k)] & 7) | tag
     # Pass 3: each clump becomes at most one colour-code block, while the
     # blob buffer has room for it after the normal blobs.
     n_codes = 0
@@ -585,24 +624,26 @@ def _colour_codes(work, count, out):  # pragma: no cover - compiled by numba
         for ck in range(n_cand):
             if j >= MAX_CLUMP:
                 break
-            k = work[CANDIDATES + ck]
-            if work[model + k] & 0xFFF8 == t << 3:
-                work[members + j] = k
+            k = work[_u(CANDIDATES + ck)]
+            if work[_u(model + k)] & 0xFFF8 == t << 3:
+                work[_u(members + j)] = k
                 j += 1
         # cleanup: the area with the most peers within [a/5, 5a] wins; keep the
         # members whose own range holds it. No peers at all: nothing is kept.
         for k in range(j):
-            m = work[members + k]
-            work[area + k] = (work[rights + m] - work[lefts + m]) * (work[bottoms + m] - work[tops + m])
+            m = work[_u(members + k)]
+            work[_u(area + k)] = (work[_u(rights + m)] - work[_u(lefts + m)]) * (
+                work[_u(bottoms + m)] - work[_u(tops + m)]
+            )
         most = 0
         chosen = -1
         for k in range(j):
-            ak = work[area + k]
+            ak = work[_u(area + k)]
             lower = ak * 100 // 500
             upper = ak + ak * 400 // 100
             peers = 0
             for other in range(j):
-                if other != k and lower <= work[area + other] and work[area + other] <= upper:
+                if other != k and lower <= work[_u(area + other)] and work[_u(area + other)] <= upper:
                     peers += 1
             if peers > most:
                 most = peers
@@ -611,9 +652,9 @@ def _colour_codes(work, count, out):  # pragma: no cover - compiled by numba
             continue
         n_kept = 0
         for k in range(j):
-            ak = work[area + k]
+            ak = work[_u(area + k)]
             if ak * 100 // 500 <= chosen and chosen <= ak + ak * 400 // 100:
-                work[kept + n_kept] = work[members + k]
+                work[_u(kept + n_kept)] = work[_u(members + k)]
                 n_kept += 1
         j = n_kept
         if j < 2:
@@ -625,55 +666,55 @@ def _colour_codes(work, count, out):  # pragma: no cover - compiled by numba
         width_sum = 0
         height_sum = 0
         for k in range(j):
-            m = work[kept + k]
-            if work[lefts + work[kept + il]] > work[lefts + m]:
+            m = work[_u(kept + k)]
+            if work[_u(lefts + work[_u(kept + il)])] > work[_u(lefts + m)]:
                 il = k
-            if work[tops + work[kept + it]] > work[tops + m]:
+            if work[_u(tops + work[_u(kept + it)])] > work[_u(tops + m)]:
                 it = k
-            if work[rights + work[kept + ir]] < work[rights + m]:
+            if work[_u(rights + work[_u(kept + ir)])] < work[_u(rights + m)]:
                 ir = k
-            if work[bottoms + work[kept + ib]] < work[bottoms + m]:
+            if work[_u(bottoms + work[_u(kept + ib)])] < work[_u(bottoms + m)]:
                 ib = k
-            width_sum += work[rights + m] - work[lefts + m]
-            height_sum += work[bottoms + m] - work[tops + m]
+            width_sum += work[_u(rights + m)] - work[_u(lefts + m)]
+            height_sum += work[_u(bottoms + m)] - work[_u(tops + m)]
         avg_width = max(width_sum // j, 1)  # members are >= 2 wide and tall, so never 0
         avg_height = max(height_sum // j, 1)
-        left = work[lefts + work[kept + il]]
-        right = work[rights + work[kept + ir]]
-        top = work[tops + work[kept + it]]
-        bottom = work[bottoms + work[kept + ib]]
+        left = work[_u(lefts + work[_u(kept + il)])]
+        right = work[_u(rights + work[_u(kept + ir)])]
+        top = work[_u(tops + work[_u(kept + it)])]
+        bottom = work[_u(bottoms + work[_u(kept + ib)])]
         # Sort (stable bubble sort) by centre distance from the leftmost
         # member along x if the code is wider than tall (in member widths),
         # else from the topmost along y.
         if (right - left) * 100 // avg_width > (bottom - top) * 100 // avg_height:
-            lo, hi, first = lefts, rights, work[kept + il]
+            lo, hi, first = lefts, rights, work[_u(kept + il)]
         else:
-            lo, hi, first = tops, bottoms, work[kept + it]
-        origin = (work[hi + first] + work[lo + first]) // 2
+            lo, hi, first = tops, bottoms, work[_u(kept + it)]
+        origin = (work[_u(hi + first)] + work[_u(lo + first)]) // 2
         for k in range(j):
-            m = work[kept + k]
-            work[dist + k] = abs(origin - (work[hi + m] + work[lo + m]) // 2)
+            m = work[_u(kept + k)]
+            work[_u(dist + k)] = abs(origin - (work[_u(hi + m)] + work[_u(lo + m)]) // 2)
         swapped = True
         while swapped:
             swapped = False
             for k in range(1, j):
-                if work[dist + k - 1] > work[dist + k]:
-                    d = work[dist + k - 1]
-                    work[dist + k - 1] = work[dist + k]
-                    work[dist + k] = d
-                    m = work[kept + k - 1]
-                    work[kept + k - 1] = work[kept + k]
-                    work[kept + k] = m
+                if work[_u(dist + k - 1)] > work[_u(dist + k)]:
+                    d = work[_u(dist + k - 1)]
+                    work[_u(dist + k - 1)] = work[_u(dist + k)]
+                    work[_u(dist + k)] = d
+                    m = work[_u(kept + k - 1)]
+                    work[_u(kept + k - 1)] = work[_u(kept + k)]
+                    work[_u(kept + k)] = m
                     swapped = True
         # cleanup2: of neighbours with the same signature keep the first.
         n_kept = 0
         k = 0
         while k < j:
-            work[kept + n_kept] = work[kept + k]
+            work[_u(kept + n_kept)] = work[_u(kept + k)]
             n_kept += 1
-            sig = work[model + work[kept + k]] & 7
+            sig = work[_u(model + work[_u(kept + k)])] & 7
             k += 1
-            while k < j and work[model + work[kept + k]] & 7 == sig:
+            while k < j and work[_u(model + work[_u(kept + k)])] & 7 == sig:
                 k += 1
         j = n_kept
         if j < 2:
@@ -683,16 +724,16 @@ def _colour_codes(work, count, out):  # pragma: no cover - compiled by numba
         forward = 0
         backward = 0
         for k in range(j):
-            forward = (forward << 3) | (work[model + work[kept + k]] & 7)
-            backward = (backward << 3) | (work[model + work[kept + j - 1 - k]] & 7)
+            forward = (forward << 3) | (work[_u(model + work[_u(kept + k)])] & 7)
+            backward = (backward << 3) | (work[_u(model + work[_u(kept + j - 1 - k)])] & 7)
         for k in range(j):
-            work[model + work[kept + k]] = 0
-        a = work[kept]
-        z = work[kept + j - 1]
-        acx = (work[rights + a] + work[lefts + a]) // 2
-        acy = (work[bottoms + a] + work[tops + a]) // 2
-        zcx = (work[rights + z] + work[lefts + z]) // 2
-        zcy = (work[bottoms + z] + work[tops + z]) // 2
+            work[_u(model + work[_u(kept + k)])] = 0
+        a = work[_u(kept)]
+        z = work[_u(kept + j - 1)]
+        acx = (work[_u(rights + a)] + work[_u(lefts + a)]) // 2
+        acy = (work[_u(bottoms + a)] + work[_u(tops + a)]) // 2
+        zcx = (work[_u(rights + z)] + work[_u(lefts + z)]) // 2
+        zcy = (work[_u(bottoms + z)] + work[_u(tops + z)]) // 2
         row = OUT_CODES + 6 * n_codes
         if forward < backward:
             out[row] = forward
@@ -707,14 +748,14 @@ def _colour_codes(work, count, out):  # pragma: no cover - compiled by numba
         n_codes += 1
     # Final pass: tagged blobs left over go; outside MIXED mode so do
     # colour-code-signature blobs that are in no code.
-    mixed = work[CFG_MODE] == MIXED
+    mixed = work[_u(CFG_MODE)] == MIXED
     for k in range(count):
-        m = work[model + k]
+        m = work[_u(model + k)]
         if mixed:
             if m > 7:
-                work[model + k] = 0
-        elif m > 7 or work[CFG_CC + m]:
-            work[model + k] = 0
+                work[_u(model + k)] = 0
+        elif m > 7 or work[_u(CFG_CC + m)]:
+            work[_u(model + k)] = 0
     return n_codes
 
 
@@ -742,10 +783,10 @@ def blob_stage(segs, n_segs, work, out):  # pragma: no cover - compiled by numba
     (n_blobs, n_codes)
     """
     assemble(segs, n_segs, work)
-    cc_mode = work[CFG_MODE]
-    max_blobs = work[CFG_MAX_BLOBS]
-    max_per_model = work[CFG_MAX_PER_MODEL]
-    min_area = work[CFG_MIN_AREA]
+    cc_mode = work[_u(CFG_MODE)]
+    max_blobs = work[_u(CFG_MAX_BLOBS)]
+    max_per_model = work[_u(CFG_MAX_PER_MODEL)]
+    min_area = work[_u(CFG_MIN_AREA)]
     model = BLOBS + B_MODEL * BLOB_COLUMN
     lefts = BLOBS + B_LEFT * BLOB_COLUMN
     rights = BLOBS + B_RIGHT * BLOB_COLUMN
@@ -754,9 +795,9 @@ def blob_stage(segs, n_segs, work, out):  # pragma: no cover - compiled by numba
     n = 0
     invalid = 0
     for s in range(7):
-        cc = work[CFG_CC + s + 1] != 0
+        cc = work[_u(CFG_CC + s + 1)] != 0
         first = n
-        head = work[FINISHED + s]
+        head = work[_u(FINISHED + s)]
         if head != NIL and n < max_blobs and max_per_model > 0:
             b, length = sort_finished(head, work)
             limit = MIN_COLOR_CODE_AREA if cc else min_area
@@ -764,16 +805,16 @@ def blob_stage(segs, n_segs, work, out):  # pragma: no cover - compiled by numba
             while k < length and n < max_blobs and k < max_per_model:
                 # Every visited blob is written; n moves on only for those kept.
                 p = POOL + (b << SHIFT)
-                b = work[p + NEXT]
+                b = work[_u(p + NEXT)]
                 k += 1
-                top = work[p + TOP]
-                bottom = work[p + LB_ROW]
-                work[model + n] = s + 1
-                work[lefts + n] = work[p + LEFT]
-                work[rights + n] = work[p + RIGHT]
-                work[tops + n] = top
-                work[bottoms + n] = bottom
-                n += (work[p + AREA] >= limit) & (bottom - top > 1)
+                top = work[_u(p + TOP)]
+                bottom = work[_u(p + LB_ROW)]
+                work[_u(model + n)] = s + 1
+                work[_u(lefts + n)] = work[_u(p + LEFT)]
+                work[_u(rights + n)] = work[_u(p + RIGHT)]
+                work[_u(tops + n)] = top
+                work[_u(bottoms + n)] = bottom
+                n += (work[_u(p + AREA)] >= limit) & (bottom - top > 1)
         if not cc and n - first > 1:
             while True:
                 dropped = _combine2(work, first, n - first)
@@ -789,11 +830,11 @@ def blob_stage(segs, n_segs, work, out):  # pragma: no cover - compiled by numba
     kept = 0
     squeeze = invalid != 0 or cc_mode != 0
     for i in range(n):
-        m = work[model + i]
+        m = work[_u(model + i)]
         out[5 * kept] = m
-        out[5 * kept + 1] = work[lefts + i]
-        out[5 * kept + 2] = work[rights + i]
-        out[5 * kept + 3] = work[tops + i]
-        out[5 * kept + 4] = work[bottoms + i]
+        out[5 * kept + 1] = work[_u(lefts + i)]
+        out[5 * kept + 2] = work[_u(rights + i)]
+        out[5 * kept + 3] = work[_u(tops + i)]
+        out[5 * kept + 4] = work[_u(bottoms + i)]
         kept += (m != 0) | (not squeeze)
     return kept, n_codes
