@@ -224,12 +224,10 @@ def assemble(segs, n_segs, work):  # pragma: no cover - compiled by numba
                     continue
                 else:
                     # CBlob::Add: box, the row's span (first start .. last end), area.
-                    if start < work[_u(q + LEFT)]:
-                        work[_u(q + LEFT)] = start
+                    work[_u(q + LEFT)] = min(work[_u(q + LEFT)], start)  # select, not branch
+                    work[_u(q + RIGHT)] = max(work[_u(q + RIGHT)], end)
                     if row < work[_u(q + TOP)]:
                         work[_u(q + TOP)] = row
-                    if end > work[_u(q + RIGHT)]:
-                        work[_u(q + RIGHT)] = end
                     if work[_u(q + NB_ROW)] == INVALID_ROW:
                         work[_u(q + NB_ROW)] = row
                         work[_u(q + NB_START)] = start
