@@ -129,8 +129,8 @@ MIXED = 3
 
 
 def work_size(n_segs: int) -> int:
-    """Words of ``work`` for up to ``n_segs`` segments (each makes at most one blob)."""
-    return POOL + n_segs * STRIDE
+    """Words of ``work`` for up to ``n_segs`` segments (each makes at most one blob; 4 words each for the sort)."""
+    return POOL + n_segs * (STRIDE + 4)
 
 
 # --------------------------------------------------------------------------- the assembler
@@ -157,6 +157,10 @@ def assemble(segs, n_segs, work):  # pragma: no cover - compiled by numba
         int32[>= work_size(n_segs)]; after the call ``work[FINISHED + s]``
         heads signature s + 1's finished list, linked by the blobs' NEXT
         words (blob b's row starts at ``POOL + (b << SHIFT)``).
+
+    Returns
+    -------
+    How many blobs it made (pool rows in use).
     """
     for s in range(7):
         work[_u(ACTIVE + s)] = NIL
@@ -287,93 +291,83 @@ def assemble(segs, n_segs, work):  # pragma: no cover - compiled by numba
             work[_u(ACTIVE + s)] = work[_u(p + NEXT)]
             work[_u(p + NEXT)] = work[_u(FINISHED + s)]
             work[_u(FINISHED + s)] = b
+    return used
 
 
 @njit(cache=True, nogil=True)
-def sort_finished(head, work):  # pragma: no cover - compiled by numba
-    """SortFinished on the list at blob ``head``, relinking it in place: returns (new head, length).
+def sort_finished(head, work, scratch):  # pragma: no cover - compiled by numba
+    """SortFinished on the list at blob ``head``: returns (offset, n) of the sorted blob indices in ``work``.
 
     The list is split in two halves (the first floor(n/2) long), then runs
     of 1, 2, 4, ... blobs are merged from the two lists alternately onto two
     new lists; a blob of the second list goes first only when its area is
-    strictly larger. The sorted list is linked by NEXT (its last NEXT is
-    not touched: walk it by its length).
+    strictly larger. The lists are arrays of blob indices in four regions of
+    n words from ``scratch`` on (the free words after the pool rows in use:
+    ``work_size`` leaves 4 a segment), which a merge reads without chasing
+    pointers; the linked list itself is left as it is.
     """
     n = 0
     b = head
     while b != NIL:
+        work[_u(scratch + n)] = b
         n += 1
         b = work[_u(POOL + (b << SHIFT) + NEXT)]
     if n < 2:
-        return head, n
+        return scratch, n
     n1 = n // 2
     n2 = n - n1
-    h1 = head
-    h2 = head
-    for _ in range(n1):
-        h2 = work[_u(POOL + (h2 << SHIFT) + NEXT)]
+    o1 = scratch
+    o2 = scratch + n
+    p1 = scratch + 2 * n
+    p2 = scratch + 3 * n
+    for k in range(n2):  # the second half to its own region
+        work[_u(o2 + k)] = work[_u(o1 + n1 + k)]
     block = 1
     while n2 > 0:
         i1 = 0
         i2 = 0
         m1 = 0
         m2 = 0
-        new1 = NIL
-        new2 = NIL
-        tail1 = NIL
-        tail2 = NIL
         to_first = True
         while i1 < n1 or i2 < n2:
-            # MergeLists: up to ``block`` blobs from each old list onto one new list.
             left1 = block
             left2 = block
             while True:
                 if left1 > 0 and i1 < n1:
-                    if (
-                        left2 > 0
-                        and i2 < n2
-                        and work[_u(POOL + (h2 << SHIFT) + AREA)] > work[_u(POOL + (h1 << SHIFT) + AREA)]
-                    ):
-                        item = h2
-                        h2 = work[_u(POOL + (h2 << SHIFT) + NEXT)]
-                        i2 += 1
-                        left2 -= 1
+                    a = work[_u(o1 + i1)]
+                    if left2 > 0 and i2 < n2:
+                        c = work[_u(o2 + i2)]
+                        if work[_u(POOL + (c << SHIFT) + AREA)] > work[_u(POOL + (a << SHIFT) + AREA)]:
+                            item = c
+                            i2 += 1
+                            left2 -= 1
+                        else:
+                            item = a
+                            i1 += 1
+                            left1 -= 1
                     else:
-                        item = h1
-                        h1 = work[_u(POOL + (h1 << SHIFT) + NEXT)]
+                        item = a
                         i1 += 1
                         left1 -= 1
                 elif left2 > 0 and i2 < n2:
-                    item = h2
-                    h2 = work[_u(POOL + (h2 << SHIFT) + NEXT)]
+                    item = work[_u(o2 + i2)]
                     i2 += 1
                     left2 -= 1
                 else:
                     break
                 if to_first:
-                    if m1 == 0:
-                        new1 = item
-                    else:
-                        work[_u(POOL + (tail1 << SHIFT) + NEXT)] = item
-                    tail1 = item
+                    work[_u(p1 + m1)] = item
                     m1 += 1
                 else:
-                    if m2 == 0:
-                        new2 = item
-                    else:
-                        work[_u(POOL + (tail2 << SHIFT) + NEXT)] = item
-                    tail2 = item
+                    work[_u(p2 + m2)] = item
                     m2 += 1
             to_first = not to_first
-        h1 = new1
-        h2 = new2
+        o1, p1 = p1, o1
+        o2, p2 = p2, o2
         n1 = m1
         n2 = m2
         block <<= 1
-    return h1, n1
-
-
-# --------------------------------------------------------------------------- blobify: box rules
+    return o1, n1
 
 
 @njit(cache=True, nogil=True)
@@ -780,7 +774,7 @@ def blob_stage(segs, n_segs, work, out):  # pragma: no cover - compiled by numba
     -------
     (n_blobs, n_codes)
     """
-    assemble(segs, n_segs, work)
+    used = assemble(segs, n_segs, work)
     cc_mode = work[_u(CFG_MODE)]
     max_blobs = work[_u(CFG_MAX_BLOBS)]
     max_per_model = work[_u(CFG_MAX_PER_MODEL)]
@@ -797,13 +791,12 @@ def blob_stage(segs, n_segs, work, out):  # pragma: no cover - compiled by numba
         first = n
         head = work[_u(FINISHED + s)]
         if head != NIL and n < max_blobs and max_per_model > 0:
-            b, length = sort_finished(head, work)
+            order, length = sort_finished(head, work, POOL + (used << SHIFT))
             limit = MIN_COLOR_CODE_AREA if cc else min_area
             k = 0
             while k < length and n < max_blobs and k < max_per_model:
                 # Every visited blob is written; n moves on only for those kept.
-                p = POOL + (b << SHIFT)
-                b = work[_u(p + NEXT)]
+                p = POOL + (work[_u(order + k)] << SHIFT)
                 k += 1
                 top = work[_u(p + TOP)]
                 bottom = work[_u(p + LB_ROW)]

@@ -434,14 +434,13 @@ def assembled_blobs(qvals: Any, signatures: Any, params: Params | None = None) -
         return np.empty(0, ASSEMBLED_DTYPE)
     k = _kernels_m4
     work = stage.work
-    k.assemble(stage.segs, count, work)
+    used = k.assemble(stage.segs, count, work)
     rows = []
     for s in range(CL_NUM_SIGNATURES):
-        b, length = k.sort_finished(work[k.FINISHED + s], work)
-        for _ in range(length):
-            p = k.POOL + (b << k.SHIFT)
+        order, length = k.sort_finished(work[k.FINISHED + s], work, k.POOL + (used << k.SHIFT))
+        for b in work[order : order + length]:
+            p = k.POOL + (int(b) << k.SHIFT)
             rows.append(
                 (s + 1, work[p + k.AREA], work[p + k.LEFT], work[p + k.RIGHT], work[p + k.TOP], work[p + k.LB_ROW])
             )
-            b = work[p + k.NEXT]
     return np.array(rows, dtype=ASSEMBLED_DTYPE)
