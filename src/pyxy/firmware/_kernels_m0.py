@@ -41,7 +41,9 @@ Speed (measured on this project's 2-core VM; see benchmarks/bench_firmware.py):
   frame on the astronaut scene). Every quad's next scan state is worked out
   first, for both kinds of quad (fresh, or stale after an emitted pair),
   with no branches, and the line is then walked as ``state = trans[state]``,
-  one load per step with no branch that depends on the image (23 us). The
+  one load per step with no branch that depends on the image (23 us; four
+  lines' walks interleaved, so that four independent loads are in flight,
+  8 us). The
   price is a fixed ~60 us a frame for the per-quad work, so a sparse frame
   (the synthetic scene: 8 k non-zero quads) went from 47 to 70 us while
   the photograph (33 k) went from 144 to 99 us;
@@ -259,6 +261,7 @@ def frame_scan(words, lut, out, table, miny, segs, with_segments):  # pragma: no
        pair rule goes to next and whether it emits a Qval, in ``trans``;
     4. the walk: ``state = trans[state]`` from the first non-zero quad,
        recording the states that emit (no branch depends on the image);
+       lines are taken four at a time and their four walks interleaved;
     5. per emitted Qval: its sums and the exact check; the passing ones
        are kept;
     6. the segment rules over the passing Qvals only. A failing Qval ends
@@ -276,10 +279,15 @@ def frame_scan(words, lut, out, table, miny, segs, with_segments):  # pragma: no
     one = np.uint64(1)
     cells = np.empty(WIDTH, np.uint16)
     stale_cells = np.zeros(WIDTH, np.uint16)
-    sig = np.zeros(2 * STRIDE, np.uint16)  # fresh signatures, then stale ones; 0 past the line
+    # Four lines at a time (their walks are interleaved): per line,
+    # fresh signatures then stale ones (0 past the line), transitions (past the
+    # line: the end state, which goes to itself) and the states that emit.
+    sigs = np.zeros((4, 2 * STRIDE), np.uint16)
     nxt = np.full(WIDTH + 8, WIDTH, np.uint16)
-    trans = np.full(2 * STRIDE, WIDTH, np.uint16)  # past the line: the end state
-    emitted = np.empty(WIDTH, np.uint16)
+    transitions = np.full((4, 2 * STRIDE), WIDTH, np.uint16)
+    emits = np.empty((4, WIDTH), np.uint16)
+    n_emits = np.zeros(4, np.int64)
+    starts = np.zeros(4, np.int64)
     pass_col = np.empty(WIDTH, np.int64)
     pass_sig = np.empty(WIDTH, np.int64)
     # The exact check's bounds as linear functions of y: lo*y + adj*(y-1) = (lo+adj)*y - adj
@@ -300,141 +308,192 @@ def frame_scan(words, lut, out, table, miny, segs, with_segments):  # pragma: no
     run_sig = np.int64(0)
     run_first = np.int64(0)
     run_last = np.int64(0)
-    for k in range(HEIGHT):
-        out[n, 0] = 0
-        out[n, 1] = 0
-        out[n, 2] = 0
-        out[n, 3] = 0
-        n += 1
-        if with_segments and run_sig != 0:  # the line marker ends the open run of line k-1
-            segs[ns, 0] = run_sig
-            segs[ns, 1] = k - 1
-            segs[ns, 2] = run_first - 1
-            segs[ns, 3] = run_last
-            ns += 1
-            run_sig = np.int64(0)
-        prev_col = np.int64(0xFFFF)
-        prev_sig = np.int64(0)
-        blue = words[2 * k]  # B | Gb << 8
-        red = words[2 * k + 1]  # Gr | R << 8
-        # 1. Cells and signatures, fresh and stale.
-        for c in range(WIDTH):
-            v9 = np.uint16((blue[c] & low) - (blue[c] >> eight))  # B - Gb, wrapped
-            u9 = np.uint16((red[c] >> eight) - (red[c] & low))  # R - Gr, wrapped
-            cells[c] = np.uint16(np.uint16((u9 & bits) << three) | np.uint16((v9 & bits) >> three))
-        for c in range(1, WIDTH):
-            u9 = np.uint16((red[c] >> eight) - (red[c - 1] & low))  # R - the previous quad's Gr
-            stale_cells[c] = np.uint16(np.uint16((u9 & bits) << three) | np.uint16(cells[c] & v_bits))
-        for c in range(WIDTH):
-            sig[c] = lut[cells[c]]
-        for c in range(WIDTH):
-            sig[STRIDE + c] = lut[stale_cells[c]]
-        # 2. The next non-zero quad.
-        q = np.uint16(WIDTH)
-        for i in range(WIDTH):
-            p = np.uint64(WIDTH - 1 - i)
-            q = np.uint16(p) if sig[p] != 0 else q
-            nxt[p] = q
-        # 3. Transitions. Fresh quad p (non-zero: the walk lands only on those): a pair
-        # with quad p+1 emits and goes to stale p+4, else the scan moves on to p+2.
-        # Stale quad p: signature 0 moves on to p+1, else as a fresh one.
-        for p in range(WIDTH):
-            s = sig[p]
-            s_next = sig[p + 1]
-            s_stale = sig[STRIDE + p]
-            skip1 = nxt[p + 1]
-            skip2 = nxt[p + 2]
-            pair_state = np.uint16((p + 4) | STRIDE | _EMIT)
-            trans[p] = pair_state if (s != 0) & (s_next == s) else skip2
-            stale_on = skip2 if s_stale != 0 else skip1
-            trans[STRIDE + p] = pair_state if (s_stale != 0) & (s_next == s_stale) else stale_on
-        # 4. The walk.
-        n_emit = 0
-        state = np.uint64(nxt[0])
-        while (state & np.uint64(STRIDE - 1)) < WIDTH:
-            e = np.uint64(trans[state])
-            emitted[n_emit] = np.uint16(state)
-            n_emit += np.int64(e >> np.uint64(15))
-            state = e & np.uint64(2 * STRIDE - 1)
-        if not with_segments:
+    for k2 in range(0, HEIGHT, 4):
+        for r in range(4):
+            k = k2 + r
+            sig = sigs[r]
+            trans = transitions[r]
+            blue = words[2 * k]  # B | Gb << 8
+            red = words[2 * k + 1]  # Gr | R << 8
+            # 1. Cells and signatures, fresh and stale.
+            for c in range(WIDTH):
+                v9 = np.uint16((blue[c] & low) - (blue[c] >> eight))  # B - Gb, wrapped
+                u9 = np.uint16((red[c] >> eight) - (red[c] & low))  # R - Gr, wrapped
+                cells[c] = np.uint16(np.uint16((u9 & bits) << three) | np.uint16((v9 & bits) >> three))
+            for c in range(1, WIDTH):
+                u9 = np.uint16((red[c] >> eight) - (red[c - 1] & low))  # R - the previous quad's Gr
+                stale_cells[c] = np.uint16(np.uint16((u9 & bits) << three) | np.uint16(cells[c] & v_bits))
+            for c in range(WIDTH):
+                sig[c] = lut[cells[c]]
+            for c in range(WIDTH):
+                sig[STRIDE + c] = lut[stale_cells[c]]
+            # 2. The next non-zero quad.
+            q = np.uint16(WIDTH)
+            for i in range(WIDTH):
+                p = np.uint64(WIDTH - 1 - i)
+                q = np.uint16(p) if sig[p] != 0 else q
+                nxt[p] = q
+            # 3. Transitions. Fresh quad p (non-zero: the walk lands only on those): a pair
+            # with quad p+1 emits and goes to stale p+4, else the scan moves on to p+2.
+            # Stale quad p: signature 0 moves on to p+1, else as a fresh one.
+            for p in range(WIDTH):
+                s = sig[p]
+                s_next = sig[p + 1]
+                s_stale = sig[STRIDE + p]
+                skip1 = nxt[p + 1]
+                skip2 = nxt[p + 2]
+                pair_state = np.uint16((p + 4) | STRIDE | _EMIT)
+                trans[p] = pair_state if (s != 0) & (s_next == s) else skip2
+                stale_on = skip2 if s_stale != 0 else skip1
+                trans[STRIDE + p] = pair_state if (s_stale != 0) & (s_next == s_stale) else stale_on
+            starts[r] = nxt[0]
+        # 4. The walks of the four lines, interleaved: four independent chains of
+        # loads keep the core busy where one would wait on each load in turn.
+        state0 = np.uint64(starts[0])
+        state1 = np.uint64(starts[1])
+        state2 = np.uint64(starts[2])
+        state3 = np.uint64(starts[3])
+        trans0 = transitions[0]
+        trans1 = transitions[1]
+        trans2 = transitions[2]
+        trans3 = transitions[3]
+        emit0 = emits[0]
+        emit1 = emits[1]
+        emit2 = emits[2]
+        emit3 = emits[3]
+        n0 = 0
+        n1 = 0
+        n2 = 0
+        n3 = 0
+        line_end = np.uint64(STRIDE - 1)
+        mask = np.uint64(2 * STRIDE - 1)
+        fifteen = np.uint64(15)
+        while (
+            ((state0 & line_end) < WIDTH)
+            | ((state1 & line_end) < WIDTH)
+            | ((state2 & line_end) < WIDTH)
+            | ((state3 & line_end) < WIDTH)
+        ):
+            e0 = np.uint64(trans0[state0])
+            e1 = np.uint64(trans1[state1])
+            e2 = np.uint64(trans2[state2])
+            e3 = np.uint64(trans3[state3])
+            emit0[n0] = np.uint16(state0)
+            emit1[n1] = np.uint16(state1)
+            emit2[n2] = np.uint16(state2)
+            emit3[n3] = np.uint16(state3)
+            n0 += np.int64(e0 >> fifteen)
+            n1 += np.int64(e1 >> fifteen)
+            n2 += np.int64(e2 >> fifteen)
+            n3 += np.int64(e3 >> fifteen)
+            state0 = e0 & mask
+            state1 = e1 & mask
+            state2 = e2 & mask
+            state3 = e3 & mask
+        n_emits[0] = n0
+        n_emits[1] = n1
+        n_emits[2] = n2
+        n_emits[3] = n3
+        for r in range(4):
+            k = k2 + r
+            sig = sigs[r]
+            emitted = emits[r]
+            n_emit = n_emits[r]
+            blue = words[2 * k]
+            red = words[2 * k + 1]
+            out[n, 0] = 0
+            out[n, 1] = 0
+            out[n, 2] = 0
+            out[n, 3] = 0
+            n += 1
+            if with_segments and run_sig != 0:  # the line marker ends the open run of line k-1
+                segs[ns, 0] = run_sig
+                segs[ns, 1] = k - 1
+                segs[ns, 2] = run_first - 1
+                segs[ns, 3] = run_last
+                ns += 1
+                run_sig = np.int64(0)
+            prev_col = np.int64(0xFFFF)
+            prev_sig = np.int64(0)
+            if not with_segments:
+                for i in range(n_emit):
+                    st = np.uint64(emitted[i])
+                    c = (st & np.uint64(STRIDE - 1)) + one  # the pair's second quad
+                    stale = st >> np.uint64(9)
+                    b0 = np.int32(blue[c - one] & low)
+                    g0 = np.int32(blue[c - one] >> eight)
+                    b1 = np.int32(blue[c] & low)
+                    g1 = np.int32(blue[c] >> eight)
+                    r0 = np.int32(red[c - one] >> eight)
+                    r1 = np.int32(red[c] >> eight)
+                    out[n, 0] = (np.int32(c) << 3) | np.int32(sig[st])
+                    out[n, 1] = b0 - g0 + b1 - g1
+                    out[n, 2] = r0 - np.int32(red[c - one - stale] & low) + r1 - np.int32(red[c] & low)
+                    out[n, 3] = r0 + r1 + b0 + g0 + b1 + g1
+                    n += 1
+                continue
+            n += n_emit
+            # 5. Sums and the exact check of each emitted Qval.
+            n_pass = 0
+            failed = np.int64(0)
             for i in range(n_emit):
                 st = np.uint64(emitted[i])
-                c = (st & np.uint64(STRIDE - 1)) + one  # the pair's second quad
+                c = (st & np.uint64(STRIDE - 1)) + one
                 stale = st >> np.uint64(9)
-                b0 = np.int32(blue[c - one] & low)
-                g0 = np.int32(blue[c - one] >> eight)
-                b1 = np.int32(blue[c] & low)
-                g1 = np.int32(blue[c] >> eight)
-                r0 = np.int32(red[c - one] >> eight)
-                r1 = np.int32(red[c] >> eight)
-                out[n, 0] = (np.int32(c) << 3) | np.int32(sig[st])
-                out[n, 1] = b0 - g0 + b1 - g1
-                out[n, 2] = r0 - np.int32(red[c - one - stale] & low) + r1 - np.int32(red[c] & low)
-                out[n, 3] = r0 + r1 + b0 + g0 + b1 + g1
-                n += 1
-            continue
-        n += n_emit
-        # 5. Sums and the exact check of each emitted Qval.
-        n_pass = 0
-        failed = np.int64(0)
-        for i in range(n_emit):
-            st = np.uint64(emitted[i])
-            c = (st & np.uint64(STRIDE - 1)) + one
-            stale = st >> np.uint64(9)
-            s1 = np.int64(sig[st])
-            blue0 = np.int64(blue[c - one])
-            blue1 = np.int64(blue[c])
-            red0 = np.int64(red[c - one])
-            red1 = np.int64(red[c])
-            b0 = blue0 & 255
-            g0 = blue0 >> 8
-            b1 = blue1 & 255
-            g1 = blue1 >> 8
-            r0 = red0 >> 8
-            r1 = red1 >> 8
-            m_v = b0 - g0 + b1 - g1
-            m_u = r0 - (np.int64(red[c - one - stale]) & 255) + r1 - (red1 & 255)
-            m_y = r0 + r1 + b0 + g0 + b1 + g1
-            # _passes, with the bounds from ``lin``.
-            y = m_y + (m_y == 0)
-            u = m_u << 15
-            v = m_v << 15
-            t = np.uint64(s1 - 1) * np.uint64(8)
-            passes = np.int64(
-                (y >= miny)
-                & (u > lin[t] * y + lin[t + one])
-                & (u < lin[t + np.uint64(2)] * y + lin[t + np.uint64(3)])
-                & (v > lin[t + np.uint64(4)] * y + lin[t + np.uint64(5)])
-                & (v < lin[t + np.uint64(6)] * y + lin[t + np.uint64(7)])
-            )
-            pass_col[n_pass] = np.int64(c)
-            pass_sig[n_pass] = s1
-            n_pass += passes
-            failed = passes ^ 1
-        # 6. The segment rules, over the passing Qvals.
-        for j in range(n_pass):
-            c = pass_col[j]
-            s1 = pass_sig[j]
+                s1 = np.int64(sig[st])
+                blue0 = np.int64(blue[c - one])
+                blue1 = np.int64(blue[c])
+                red0 = np.int64(red[c - one])
+                red1 = np.int64(red[c])
+                b0 = blue0 & 255
+                g0 = blue0 >> 8
+                b1 = blue1 & 255
+                g1 = blue1 >> 8
+                r0 = red0 >> 8
+                r1 = red1 >> 8
+                m_v = b0 - g0 + b1 - g1
+                m_u = r0 - (np.int64(red[c - one - stale]) & 255) + r1 - (red1 & 255)
+                m_y = r0 + r1 + b0 + g0 + b1 + g1
+                # _passes, with the bounds from ``lin``.
+                y = m_y + (m_y == 0)
+                u = m_u << 15
+                v = m_v << 15
+                t = np.uint64(s1 - 1) * np.uint64(8)
+                passes = np.int64(
+                    (y >= miny)
+                    & (u > lin[t] * y + lin[t + one])
+                    & (u < lin[t + np.uint64(2)] * y + lin[t + np.uint64(3)])
+                    & (v > lin[t + np.uint64(4)] * y + lin[t + np.uint64(5)])
+                    & (v < lin[t + np.uint64(6)] * y + lin[t + np.uint64(7)])
+                )
+                pass_col[n_pass] = np.int64(c)
+                pass_sig[n_pass] = s1
+                n_pass += passes
+                failed = passes ^ 1
+            # 6. The segment rules, over the passing Qvals.
+            for j in range(n_pass):
+                c = pass_col[j]
+                s1 = pass_sig[j]
+                segs[ns, 0] = run_sig
+                segs[ns, 1] = k
+                segs[ns, 2] = run_first - 1
+                segs[ns, 3] = run_last
+                close_run, single, prev_col, prev_sig, run_sig, run_first, run_last = _segment_step(
+                    np.int64(1), np.int64(0), c, s1, prev_col, prev_sig, run_sig, run_first, run_last
+                )
+                ns += close_run
+                segs[ns, 0] = s1
+                segs[ns, 1] = k
+                segs[ns, 2] = c - 1
+                segs[ns, 3] = c + 1
+                ns += single
+            close = np.int64(run_sig != 0) & failed  # the line's last Qval failed (see 6.)
             segs[ns, 0] = run_sig
             segs[ns, 1] = k
             segs[ns, 2] = run_first - 1
             segs[ns, 3] = run_last
-            close_run, single, prev_col, prev_sig, run_sig, run_first, run_last = _segment_step(
-                np.int64(1), np.int64(0), c, s1, prev_col, prev_sig, run_sig, run_first, run_last
-            )
-            ns += close_run
-            segs[ns, 0] = s1
-            segs[ns, 1] = k
-            segs[ns, 2] = c - 1
-            segs[ns, 3] = c + 1
-            ns += single
-        close = np.int64(run_sig != 0) & failed  # the line's last Qval failed (see 6.)
-        segs[ns, 0] = run_sig
-        segs[ns, 1] = k
-        segs[ns, 2] = run_first - 1
-        segs[ns, 3] = run_last
-        ns += close
-        run_sig &= ~(-close)
+            ns += close
+            run_sig &= ~(-close)
     out[n, 0] = -1
     out[n, 1] = 0
     out[n, 2] = 0
