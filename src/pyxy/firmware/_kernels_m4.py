@@ -169,11 +169,12 @@ def assemble(segs, n_segs, work):  # pragma: no cover - compiled by numba
         work[_u(ROW + s)] = -1
         work[_u(FINISHED + s)] = NIL
     used = 0
+    flat = segs.reshape(segs.size)  # 1-D: a shift, not the row stride, which the loop had to keep on the stack
     for i in range(n_segs):
-        s = segs[i, 0] - 1
-        row = segs[i, 1]
-        start = segs[i, 2]
-        end = segs[i, 3]
+        s = flat[_u(4 * i)] - 1
+        row = flat[_u(4 * i + 1)]
+        start = flat[_u(4 * i + 2)]
+        end = flat[_u(4 * i + 3)]
         q = 0  # currentBlob's row in work
         # ``check`` is the "next" field to run BlobNewRow on before going on:
         # NIL for the list head, a blob index for that blob's next field,
