@@ -30,34 +30,51 @@ the stream, sets the parameters in ``work`` once (CFG_*) and sizes
 ``work`` with ``work_size`` (one pool row per segment is enough: each
 segment makes at most one blob).
 
-Why it looks like this (medians over the 16 benchmark frames x 20 rounds,
-caches stirred between calls; blob stage incl. its Python wrapper, before ->
-after this layout: astronaut 47 -> 43 us, balls 13.2 -> 10.2 us, dense
-105 -> 96 us; a frame without segments 4.1 -> 1.9 us):
+Why it looks like this. Figures: ``BlobStage.blocks`` (kernel and Python
+wrapper), medians over the 16 benchmark frames x 30 rounds, the old and the
+new code called in turn in one process with the caches stirred before each
+call: astronaut 51.0 -> 33.0 us, balls 15.1 -> 9.8 us, dense 108.6 ->
+67.2 us, a frame without segments 5.4 -> 1.4 us. Most of what is left is
+the assembler's data-dependent branches (with the old code, the same frame run
+three times in a row got ~35% faster as the branch predictor learnt it).
 
 - One int32 ``work`` array holds the parameters, the assembler state, the
-  blob buffer, the colour-code scratch and the pool, at fixed offsets, and
-  one uint16 ``out`` array the results: four arguments instead of twelve,
-  and no allocation per call (the finished-list sort relinks the lists in
-  place instead of allocating five arrays per signature).
+  blob buffer, the colour-code scratch, the pool and the sort's scratch, at
+  fixed offsets, and one uint16 ``out`` array the results: four arguments
+  instead of twelve, no allocation per call (the old sort allocated five
+  arrays per signature), and the caller turns ``out`` into read-only rows
+  with one ``frombuffer(tobytes())`` (0.3 us; ``copy().view()`` took 0.7).
+- Every index into ``work`` is cast to unsigned (``_u``): numba makes a
+  signed index wrap around (a compare and select on each access). That
+  alone took the assembler from 37 to 32 us on the astronaut frames, and it
+  lets LLVM vectorise ``_mark_near``.
 - A numba function that takes arrays increments and decrements their
   reference counts (atomic operations) on every call, which made small
   helpers cost ~90 ns per segment. The hot loops therefore call only
   helpers whose arguments are plain integers; the one piece of logic the
   firmware runs at four places (finishing the blobs that missed a row) is a
-  single block the segment loop jumps back to.
+  single block the segment loop jumps back to (a phase variable). The loop
+  is short of registers: reading the segments through a 1-D view (a shift,
+  not a row stride kept on the stack) saved 1.5-3.5 us, widening a box
+  with min/max instead of branches 1.5 us.
 - The pair loops of combine2, combine and processCC (up to 100 x 100
-  pairs) are mostly mispredicted branches on boxes far apart: each pair
-  first gets a branch-free test that the boxes meet once grown by the
-  rule's distance (every rule needs that), and only those go through the
-  firmware's exact tests. processCC loops over the blobs of colour-code
-  signatures only, the only ones it can tag.
-- The blob buffer is stored by field (one column per B_* field), so those
-  tests read consecutive words.
+  pairs) were mostly mispredicted branches on boxes far apart: for each
+  blob, ``_mark_near`` first flags, branch-free and vectorised, the later
+  blobs whose boxes meet it once grown by the rule's distance (every rule
+  needs that, since boxes have left <= right and top <= bottom), and only
+  those go through the firmware's exact tests. processCC loops over the
+  blobs of colour-code signatures only, the only ones it can tag. The blob
+  buffer is stored by field (one column per B_* field) for those loops.
+- The finished-list sort merges arrays of blob indices (copied from the
+  list once) rather than relinking the list: no pointer chasing (0.5-3 us).
 - Tried and dropped: per-signature passes over the segments with the
   assembler state in locals (bucketing the segments costs ~4 ns each, more
-  than it saves); min/max instead of branches when a segment joins a blob
-  (no gain); an int64 pool (no gain).
+  than it saves); the state in locals with a sentinel list head per
+  signature (dense -1.6 us, balls +0.7 us); the segment loop without the
+  phase variable (+3 to +7 us); the blob counter in ``work`` instead of a
+  register (+2.7 to +4.3 us); select-based NewRow and first-segment updates,
+  a branch-free merge step in the sort, an int64 pool, a 64-byte aligned
+  pool (no gain).
 """
 
 from __future__ import annotations
