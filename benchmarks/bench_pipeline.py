@@ -522,6 +522,12 @@ def print_startup(s: dict[str, dict[str, Any]]) -> None:
     print()
 
 
+def quartiles(values: Sequence[float]) -> tuple[float, float]:
+    """The first and third quartiles of ``values``."""
+    q = statistics.quantiles(values, n=4)
+    return q[0], q[2]
+
+
 def bench_threads(
     image: np.ndarray, size: tuple[int, int], sigs: pyxy.SignatureSet, repeats: int | None
 ) -> dict[str, Any]:
@@ -538,6 +544,7 @@ def bench_threads(
         "one_thread_ns": statistics.median(t1),
         "two_threads_ns": statistics.median(t2),
         "speedup": statistics.median(ratios),
+        "speedup_iqr": quartiles(ratios),
         "identical_blocks": identical,
         "repeats": len(t1),
     }
@@ -550,13 +557,13 @@ def print_threads(rows: Sequence[dict[str, Any]]) -> None:
         "two numba threads in turn; blobs crossing a border are stitched exactly. Calls interleaved; "
         "speed-up = median of per-pair ratios.\n"
     )
-    print("| frame | 1 thread | 2 threads | speed-up | blocks |")
-    print("| --- | ---: | ---: | ---: | --- |")
+    print("| frame | 1 thread | 2 threads | speed-up [interquartile range] | blocks | repeats |")
+    print("| --- | ---: | ---: | ---: | --- | ---: |")
     for r in rows:
         same = "identical" if r["identical_blocks"] else "DIFFER"
         print(
             f"| {r['frame']} | {fmt_ns(r['one_thread_ns'])} | {fmt_ns(r['two_threads_ns'])} | "
-            f"{r['speedup']:.2f}x | {same} |"
+            f"{r['speedup']:.2f}x [{r['speedup_iqr'][0]:.2f}-{r['speedup_iqr'][1]:.2f}] | {same} | {r['repeats']} |"
         )
     print()
 
@@ -583,6 +590,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--min-run", type=int, default=1, help="pyxy's min_run (default 1: the peer's exact result)")
     parser.add_argument("--no-startup", action="store_true", help="skip the start-up subprocesses")
     parser.add_argument("--no-threads", action="store_true", help="skip the two-thread section")
+    parser.add_argument(
+        "--threads-only", action="store_true", help="only the two-thread section (frames of 1920x1080 and up)"
+    )
     parser.add_argument("--no-native", action="store_true", help="skip the native (C) backend column")
     parser.add_argument("--json", action="store_true", help="one JSON object per line instead of markdown")
     args = parser.parse_args(argv)
@@ -593,7 +603,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     image = sample.astronaut()
     info = machine()
     results = []
-    for w, h in args.sizes:
+    for w, h in [] if args.threads_only else args.sizes:
         progress(f"timing {w}x{h} ...")
         results.append(bench_frame(image, (w, h), sigs, args.min_run, args.repeat, not args.no_native))
     threads = []
@@ -602,7 +612,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             progress(f"timing {w}x{h} with two threads ...")
             threads.append(bench_threads(image, (w, h), sigs, args.repeat))
     startup = None
-    if not args.no_startup:
+    if not args.no_startup and not args.threads_only:
         progress("start-up subprocesses (cold numba cache, then warm) ...")
         startup = bench_startup()
     progress("")
@@ -618,7 +628,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 print(json.dumps({"type": "startup", "cache": cache, **{k: int(v) for k, v in values.items()}}))
         return 0
     print_machine(info)
-    print_frames(results, sigs, args.min_run)
+    if results:
+        print_frames(results, sigs, args.min_run)
     if threads:
         print_threads(threads)
     if startup is not None:
