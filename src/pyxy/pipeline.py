@@ -114,7 +114,8 @@ class Pipeline:
         horizontal bands (three per thread, dealt out in turn so that busy
         and quiet parts of the image share out evenly) and the blobs that
         cross band borders are stitched. The blocks are identical to
-        ``threads=1``; only tall frames gain.
+        ``threads=1``; only tall frames gain, and only when the cores are
+        free (a busy second core makes two threads slower than one).
 
     Examples
     --------
