@@ -60,13 +60,15 @@ def test_a_blob_spanning_every_band_is_stitched_once() -> None:
 
 def test_band_count_keeps_bands_between_threads_and_rows() -> None:
     assert kb.band_count(2160, 2) == 6  # three bands per thread on a tall frame
-    assert kb.band_count(100, 2) == 3  # bands of at least MIN_BAND_ROWS rows ...
-    assert kb.band_count(40, 4) == 4  # ... but never fewer bands than threads
+    assert kb.band_count(130, 2) == 4  # bands of at least MIN_BAND_ROWS rows ...
+    assert kb.band_count(100, 2) == 2  # ... and as many for every thread
+    assert kb.band_count(40, 4) == 4  # never fewer bands than threads
     assert kb.band_count(3, 8) == 3  # nor more bands than rows
     for rows in range(1, 300, 7):
         for threads in range(1, 10):
             bands = kb.band_count(rows, threads)
-            assert min(threads, rows) <= bands <= max(min(rows, 3 * threads), 1)
+            assert min(threads, rows) <= bands <= min(rows, 3 * threads)
+            assert bands % threads == 0 or bands == rows
 
 
 @pytest.mark.parametrize("min_run", [1, 2])

@@ -248,6 +248,7 @@ class Pipeline:
             import numba
 
             threads = min(threads, numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
+        if threads > 1:
             bands = _kb.band_count(y1 - y0, threads)
             # Threads for this call only: the caller's numba setting is restored.
             before = numba.get_num_threads()

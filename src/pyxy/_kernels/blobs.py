@@ -67,12 +67,15 @@ def band_count(rows: int, threads: int) -> int:
     Three bands per thread, dealt out in turn, balance frames whose halves
     differ in work (on the astronaut photograph at 4K the bottom half costs
     about 1.3x the top; the 2-thread kernel went from 1.72x to 1.88x the
-    one-thread speed with 6 bands instead of 2). Bands keep at least
-    ``MIN_BAND_ROWS`` rows so short frames are not cut finer than is worth
-    the stitching, and there are never fewer bands than threads (or rows).
+    one-thread speed with 6 bands instead of 2). The count is a multiple
+    of ``threads``, so every thread gets as many bands (else the first
+    would get one more), bands keep at least ``MIN_BAND_ROWS`` rows where
+    the frame allows (short frames are not cut finer than is worth the
+    stitching), and there are never fewer bands than threads, nor more
+    than rows.
     """
-    bands = min(BANDS_PER_THREAD * threads, max(threads, rows // MIN_BAND_ROWS))
-    return max(1, min(bands, rows))
+    per_thread = max(1, min(BANDS_PER_THREAD, rows // (MIN_BAND_ROWS * threads)))
+    return max(1, min(per_thread * threads, rows))
 
 
 @njit(cache=True, nogil=True)

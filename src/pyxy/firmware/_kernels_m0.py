@@ -268,8 +268,10 @@ def frame_scan(words, lut, out, table, miny, segs, with_segments):  # pragma: no
        the open run and changes nothing else, and the next passing Qval is
        at least 8 columns further (Qvals are at least 4 apart), too far to
        merge, so it ends the run anyway, with the same segment in the same
-       place. Only at the end of the frame does the failing Qval itself
-       count: a run it ends is a segment, a run still open is dropped.
+       place. Only the line's last Qval needs it: if that one failed, the
+       open run is closed at the end of the line (elsewhere the next line
+       marker would close it just the same; on the frame's last line this
+       is what makes it a segment, where a run still open is dropped).
     """
     low = np.uint16(0xFF)
     eight = np.uint16(8)

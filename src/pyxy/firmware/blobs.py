@@ -322,7 +322,7 @@ class BlobStage:
         self._out = np.zeros(_kernels_m4.OUT_SIZE, np.uint16)
 
     def reserve(self, n_qvals: int) -> None:
-        """Size ``segs`` and ``pool`` for ``n_qvals`` Qvals.
+        """Size ``segs`` and ``work`` (whose pool has a row per segment) for ``n_qvals`` Qvals.
 
         Each Qval ends at most one run and starts at most one single segment,
         each line marker ends at most one run, and each segment makes at most
