@@ -22,6 +22,7 @@ from __future__ import annotations
 import threading
 from typing import Any
 
+import numba
 import numpy as np
 
 from pyxy import _backend
@@ -243,11 +244,7 @@ class Pipeline:
                 self._table, self._signatures, frame, min_run, min_area, x0, x1, y0, y1, scratch
             )
             return scratch[:n]
-        threads = min(self._threads, y1 - y0)
-        if threads > 1:
-            import numba
-
-            threads = min(threads, numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
+        threads = min(self._threads, y1 - y0, numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
         if threads > 1:
             bands = _kb.band_count(y1 - y0, threads)
             # Threads for this call only: the caller's numba setting is restored.
