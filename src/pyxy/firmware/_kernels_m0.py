@@ -63,19 +63,6 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-try:  # LLVM's cttz, one instruction; numba keeps it in a private module, hence the fallback
-    from numba.cpython.unsafe.numbers import trailing_zeros as _trailing_zeros
-except ImportError:  # pragma: no cover - older or newer numba
-
-    @njit(cache=True, nogil=True)
-    def _trailing_zeros(x):
-        n = 0
-        while (x & np.uint64(1)) == 0:
-            x >>= np.uint64(1)
-            n += 1
-        return n
-
-
 WIDTH = 320  # quads per line (CAM_RES2_WIDTH)
 HEIGHT = 200  # line pairs per frame (CAM_RES2_HEIGHT)
 #: At most 107 Qvals per line (one per 3 quads), a marker per line, the end marker.
