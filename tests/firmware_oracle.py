@@ -371,6 +371,13 @@ def blobify(stream, signatures, params):
         if not cc:
             while combine2(blobs, first):
                 pass
+    combine(blobs)
+    codes = process_cc(blobs, cc_sig, mode) if mode else []
+    return [tuple(b) for b in blobs if b[0] != 0], codes, False
+
+
+def combine(blobs) -> None:
+    """combine: a box enclosed by another is dropped (model set to 0), in blob order."""
     for i in range(len(blobs)):
         if blobs[i][0] == 0:
             continue
@@ -383,8 +390,6 @@ def blobify(stream, signatures, params):
                 blobs[j][0] = 0
             elif lj <= l0 and r >= r0 and t <= t0 and b >= b0:
                 blobs[i][0] = 0
-    codes = process_cc(blobs, cc_sig, mode) if mode else []
-    return [tuple(b) for b in blobs if b[0] != 0], codes, False
 
 
 def combine2(blobs, first) -> int:

@@ -662,22 +662,6 @@ def box_lists(draw):
     return sorted(boxes, key=operator.itemgetter(0))
 
 
-def oracle_combine(blobs: list[list[int]]) -> None:
-    # blobify's combine, as the oracle has it inline.
-    for i in range(len(blobs)):
-        if blobs[i][0] == 0:
-            continue
-        l0, r0, t0, b0 = blobs[i][1:]
-        for j in range(i + 1, len(blobs)):
-            if blobs[j][0] == 0:
-                continue
-            lj, r, t, b = blobs[j][1:]
-            if l0 <= lj and r0 >= r and t0 <= t and b0 >= b:
-                blobs[j][0] = 0
-            elif lj <= l0 and r >= r0 and t <= t0 and b >= b0:
-                blobs[i][0] = 0
-
-
 def check_box_rules(boxes: list[list[int]], mode: int) -> list[tuple[int, ...]]:
     """combine2, combine and processCC straight on a blob buffer, as the kernel and as the oracle.
 
@@ -705,7 +689,7 @@ def check_box_rules(boxes: list[list[int]], mode: int) -> list[tuple[int, ...]]:
                 pass
             while k._combine2(work, first, len(want) - first):
                 pass
-    oracle_combine(want)
+    oracle.combine(want)
     k._combine(work, n)
 
     def got() -> list[list[int]]:
