@@ -8,6 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import firmware_oracle as oracle
+from bayer_quads import frame_of, quads_of
 from pyxy import sample
 from pyxy.errors import FrameError, FrameTypeError, ParameterError
 from pyxy.firmware import QVAL_DTYPE, build_lut, lut_index, mosaic, qvals, teach_frame, teach_region
@@ -15,25 +16,6 @@ from pyxy.firmware import QVAL_DTYPE, build_lut, lut_index, mosaic, qvals, teach
 # Quad colours used below (B, G, R; both greens equal unless a test changes one).
 RED = (40, 60, 200)  # u = R-G = 140, v = B-G = -20
 BLUE = (200, 60, 40)  # u = -20, v = 140
-
-
-def frame_of(quads: np.ndarray) -> np.ndarray:
-    """A Bayer frame from quad colours: ``quads[k, c] = (B, Gb, Gr, R)``, shape (200, 320, 4)."""
-    bayer = np.empty((400, 640), np.uint8)
-    bayer[0::2, 0::2] = quads[..., 0]
-    bayer[0::2, 1::2] = quads[..., 1]
-    bayer[1::2, 0::2] = quads[..., 2]
-    bayer[1::2, 1::2] = quads[..., 3]
-    return bayer
-
-
-def quads_of(colours: dict[int, tuple[int, int, int]], row: int = 0, background=(90, 90, 90)) -> np.ndarray:
-    q = np.empty((200, 320, 4), np.uint8)
-    b, g, r = background
-    q[...] = (b, g, g, r)
-    for c, (b, g, r) in colours.items():
-        q[row, c] = (b, g, g, r)
-    return q
 
 
 def lut_for(*colours_and_sigs: tuple[tuple[int, int, int], int]) -> np.ndarray:

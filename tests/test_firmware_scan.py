@@ -14,6 +14,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from bayer_quads import frame_of, quads_of
 from pyxy import sample
 from pyxy.firmware import FirmwareSignature, Params, Pipeline, build_lut, mosaic
 from pyxy.firmware import _kernels_m0 as m0
@@ -64,20 +65,6 @@ def test_fused_segments_on_the_photograph_with_broad_signatures() -> None:
         assert np.array_equal(fused, ref)
 
 
-def _frame_with_row(row: int, quads: dict[int, tuple[int, int, int]]) -> np.ndarray:
-    """A grey Bayer frame whose line ``row`` has the given quads (column -> (B, G, R))."""
-    q = np.empty((200, 320, 4), np.uint8)
-    q[...] = (90, 90, 90, 90)
-    for c, (b, g, r) in quads.items():
-        q[row, c] = (b, g, g, r)
-    bayer = np.empty((400, 640), np.uint8)
-    bayer[0::2, 0::2] = q[..., 0]
-    bayer[0::2, 1::2] = q[..., 1]
-    bayer[1::2, 0::2] = q[..., 2]
-    bayer[1::2, 1::2] = q[..., 3]
-    return bayer
-
-
 def test_a_failing_qval_ends_the_run_even_on_the_last_line() -> None:
     # Red quads 10..21 give Qvals at 11, 15 and 19, which pass and merge into a run.
     # Brighter quads 22..25 with the same R-G and B-G: quad 22 (stale) misses, and the
@@ -92,7 +79,7 @@ def test_a_failing_qval_ends_the_run_even_on_the_last_line() -> None:
     boxes[0] = (12000, 20000, -3000, -1000)  # red's Qvals: u 15291, v -2184; the bright one: u 10922
     table = m0.exact_check_table(boxes)
     for row in (0, 137, 199):
-        words = _frame_with_row(row, quads).view(np.uint16)
+        words = frame_of(quads_of(quads, row=row)).view(np.uint16)
         stream = np.empty((m0.MAX_QVALS, 4), np.int16)
         n_q, _ = m0.frame_scan(words, lut, stream, table, 1, np.empty((0, 4), np.int64), False)
         assert [int(c) >> 3 for c in stream[:n_q, 0] if c > 0] == [11, 15, 19, 24]
