@@ -7,32 +7,35 @@ reproduced in integer arithmetic with OpenCV's 12-bit division tables.
 Data flow::
 
     SignatureSet --class_tables--> HClass, SClass, VClass (uint8[256] each;
-        bit s-1 set where signature s accepts that level)
-    --colour_table--> ColourTable: a pixel's signature is the lowest set bit
-        of HClass[h] & SClass[s] & VClass[v], precomposed for all 2**24
-        colours (16 MB; see _kernels.color for why a flat table)
-    frame --classify--> H x W uint8 signature image (0 = no signature)
+        bit s-1 set where signature s accepts that level: the definition)
+    SignatureSet --colour_table--> ColourTable: the same classes as one box
+        per enabled slot (hue arc, saturation and value intervals), 7 bytes
+        each, in slot order (see signature_boxes for why it is the same)
+    frame --classify--> H x W uint8 signature image (0 = no signature):
+        per row, exact HSV_FULL in vectorised integer and float arithmetic,
+        then the first box that holds the pixel (_kernels.blobs)
 
-Colour tables are cached by their bit-class tables and channel order, so
-building a second Pipeline with the same signatures costs nothing.
+The classification used to be a precomposed table over all 2**24 colours
+(16 MB, built in about 0.4 s); a colourful photograph sent a good share of
+its pixels to a cache miss there. The boxes take at most 49 bytes, and
+the measured costs of the methods tried are in ``_kernels.blobs``.
 """
 
 from __future__ import annotations
 
-import threading
-from collections import OrderedDict
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
+from pyxy._kernels import blobs as _kb
 from pyxy._kernels import color as _kc
 from pyxy._validate import check_channels, check_frame
 
 if TYPE_CHECKING:
     from pyxy.signatures import SignatureSet
 
-__all__ = ["ColourTable", "class_tables", "classify", "colour_table", "hsv_full"]
+__all__ = ["BOX_FIELDS", "ColourTable", "class_tables", "classify", "colour_table", "hsv_full", "signature_boxes"]
 
 Channels = Literal["rgb", "bgr"]
 
@@ -85,46 +88,57 @@ def class_tables(signatures: SignatureSet) -> tuple[np.ndarray, np.ndarray, np.n
     return tables[0], tables[1], tables[2]
 
 
+#: Columns of :attr:`ColourTable.boxes`: the signature's slot, then each
+#: channel's lowest accepted level and span (highest - lowest, mod 256 for hue).
+BOX_FIELDS = ("slot", "hue_min", "hue_span", "sat_min", "sat_span", "val_min", "val_span")
+
+
+def signature_boxes(signatures: SignatureSet) -> np.ndarray:
+    """The classification tables of ``signatures``: ``uint8[n, 7]`` boxes, one per enabled slot, lowest slot first.
+
+    Row ``(slot, hue_min, hue_span, sat_min, sat_span, val_min, val_span)``
+    accepts a pixel whose levels satisfy ``(h - hue_min) mod 256 <= hue_span``
+    (a hue arc, wrapping through 0 when ``hue_min > hue_max``),
+    ``(s - sat_min) mod 256 <= sat_span`` and ``(v - val_min) mod 256 <= val_span``
+    (plain intervals, as ``sat_min <= sat_max``). This is exactly bit
+    ``slot - 1`` of :func:`class_tables` in all three tables, and because the
+    rows are in slot order, the first row that accepts a pixel is the lowest
+    set bit of ``HClass[h] & SClass[s] & VClass[v]``.
+    """
+    rows = []
+    for slot, sig in signatures.enabled_items():
+        (h_lo, h_hi), (s_lo, s_hi), (v_lo, v_hi) = sig.effective_box()
+        if s_lo > s_hi or v_lo > v_hi:  # an empty box accepts nothing
+            continue
+        rows.append((slot, h_lo, (h_hi - h_lo) % 256, s_lo, s_hi - s_lo, v_lo, v_hi - v_lo))
+    boxes = np.array(sorted(rows), np.uint8).reshape(len(rows), len(BOX_FIELDS))
+    boxes.setflags(write=False)
+    return boxes
+
+
 @dataclass(frozen=True, eq=False)
 class ColourTable:
-    """A precomposed signature lookup for one signature set and channel order.
+    """What the kernels classify pixels with, for one signature set and channel order.
 
-    ``table[c0 << 16 | c1 << 8 | c2]`` is the signature (0..7) of a pixel
-    whose bytes in memory are ``c0, c1, c2``. Read-only.
+    ``boxes`` is :func:`signature_boxes`: at most seven rows of seven bytes.
+    A pixel's exact HSV_FULL levels are computed in the kernel (vectorised,
+    one row at a time) and tested against the boxes in slot order, so the
+    whole working set is these bytes and a few row buffers: nothing that a
+    colourful photograph could push out of the cache. Read-only.
     """
 
     channels: Channels
-    table: np.ndarray
+    boxes: np.ndarray
 
-
-_CACHE_SIZE = 4
-_cache: OrderedDict[bytes, ColourTable] = OrderedDict()
-_cache_lock = threading.Lock()
+    @property
+    def nbytes(self) -> int:
+        """Bytes of classification tables (the boxes)."""
+        return int(self.boxes.nbytes)
 
 
 def colour_table(signatures: SignatureSet, channels: Channels = "rgb") -> ColourTable:
-    """The :class:`ColourTable` of ``signatures`` for frames in ``channels`` order.
-
-    Building one classifies all 2**24 colours (about 40 ms); the last four
-    tables (16 MB each) are cached, keyed by their bit-class tables.
-    """
-    channels = check_channels(channels)
-    h, s, v = class_tables(signatures)
-    key = channels.encode() + h.tobytes() + s.tobytes() + v.tobytes()
-    with _cache_lock:
-        table = _cache.get(key)
-        if table is not None:
-            _cache.move_to_end(key)
-            return table
-    full = np.empty(_kc.N_COLOURS, np.uint8)
-    _kc.all_colour_classes(h, s, v, LOWEST_BIT, channels == "bgr", S_DIV, H_DIV, full)
-    full.setflags(write=False)
-    table = ColourTable(channels, full)
-    with _cache_lock:
-        _cache[key] = table
-        while len(_cache) > _CACHE_SIZE:
-            _cache.popitem(last=False)
-    return table
+    """The :class:`ColourTable` of ``signatures`` for frames in ``channels`` order (microseconds to build)."""
+    return ColourTable(check_channels(channels), signature_boxes(signatures))
 
 
 def classify(frame: np.ndarray, signatures: SignatureSet, *, channels: Channels = "rgb") -> np.ndarray:
@@ -149,7 +163,7 @@ def classify(frame: np.ndarray, signatures: SignatureSet, *, channels: Channels 
     table = colour_table(sigs, channels)
     out = np.empty(frame.shape[:2], np.uint8)
     if out.size:
-        _kc.classify_frame(frame, table.table, out)
+        _kb.classify_frame(frame, table.boxes, table.channels == "bgr", out)
     return out
 
 

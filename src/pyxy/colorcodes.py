@@ -6,7 +6,7 @@ reported as one block whose signature is the patches' signature digits read
 as an octal number (patches 1, 2, 3 make code ``0o123`` = 83) and whose
 ``angle`` says how the tag is turned.
 
-Data flow (on the kernel's raw blob rows, before ordering and caps)::
+Data flow (on the kernel's raw blob records, before ordering and caps)::
 
     blobs of colour-code signatures
       --close(a, b): boxes overlap along one axis, gap along the other <= distance-->
@@ -43,7 +43,7 @@ from typing import Literal
 
 import numpy as np
 
-from pyxy._kernels import blobs as _kb
+from pyxy._kernels.blobs import RAW_BLOB_DTYPE
 
 __all__ = ["COLOR_CODE_MODES", "MAX_MEMBERS", "ColorCodeMode", "combine_color_codes", "octal_code"]
 
@@ -104,52 +104,48 @@ def _groups(n: int, pairs: list[tuple[int, int]]) -> list[list[int]]:
 
 
 def _code_row(raw: np.ndarray, group: list[int]) -> np.ndarray | None:
-    """The raw row of the code block a group makes, or None when it makes none."""
+    """The raw blob record of the code block a group makes, or None when it makes none."""
     rows = raw[group]
-    left, top = rows[:, _kb.F_LEFT], rows[:, _kb.F_TOP]
-    right, bottom = rows[:, _kb.F_RIGHT], rows[:, _kb.F_BOTTOM]
+    left, top = rows["left"].astype(np.int64), rows["top"].astype(np.int64)
+    right, bottom = rows["right"].astype(np.int64), rows["bottom"].astype(np.int64)
     width, height = right - left + 1, bottom - top + 1
     box_area = width * height
     median = float(np.median(box_area))
     comparable = (box_area * AREA_FACTOR >= median) & (box_area <= median * AREA_FACTOR)
     rows, width, height = rows[comparable], width[comparable], height[comparable]
+    left, top, right, bottom = left[comparable], top[comparable], right[comparable], bottom[comparable]
     if len(rows) < 2:
         return None
-    union_left, union_top = rows[:, _kb.F_LEFT].min(), rows[:, _kb.F_TOP].min()
-    union_right, union_bottom = rows[:, _kb.F_RIGHT].max(), rows[:, _kb.F_BOTTOM].max()
-    centre_x = (rows[:, _kb.F_LEFT] + rows[:, _kb.F_RIGHT]) / 2
-    centre_y = (rows[:, _kb.F_TOP] + rows[:, _kb.F_BOTTOM]) / 2
+    union_left, union_top = left.min(), top.min()
+    union_right, union_bottom = right.max(), bottom.max()
+    centre_x = (left + right) / 2
+    centre_y = (top + bottom) / 2
     extent_x = (union_right - union_left + 1) / width.mean()
     extent_y = (union_bottom - union_top + 1) / height.mean()
     # Stable order along the tag's long axis; the raster position breaks ties.
     primary, secondary = (centre_x, centre_y) if extent_x > extent_y else (centre_y, centre_x)
-    order = np.lexsort((rows[:, _kb.F_FIRST], secondary, primary))
+    order = np.lexsort((rows["first"], secondary, primary))
     members = [int(i) for i in order]
     collapsed = [members[0]]
     for i in members[1:]:
-        if rows[i, _kb.F_SIGNATURE] != rows[collapsed[-1], _kb.F_SIGNATURE]:
+        if rows["signature"][i] != rows["signature"][collapsed[-1]]:
             collapsed.append(i)
     collapsed = collapsed[:MAX_MEMBERS]
     if len(collapsed) < 2:
         return None
-    sigs = [int(rows[i, _kb.F_SIGNATURE]) for i in collapsed]
+    sigs = [int(rows["signature"][i]) for i in collapsed]
     forward, backward = octal_code(sigs), octal_code(sigs[::-1])
     if backward < forward:
         collapsed.reverse()
     first, last = collapsed[0], collapsed[-1]
     angle = math.degrees(math.atan2(centre_y[first] - centre_y[last], centre_x[last] - centre_x[first]))
-    out = np.zeros(_kb.N_FIELDS, np.int64)
-    out[_kb.F_SIGNATURE] = min(forward, backward)
-    for field in (_kb.F_AREA, _kb.F_SUM_X, _kb.F_SUM_Y, _kb.F_SUM_XX, _kb.F_SUM_YY, _kb.F_SUM_XY):
-        out[field] = rows[:, field].sum()
-    out[_kb.F_LEFT], out[_kb.F_TOP], out[_kb.F_RIGHT], out[_kb.F_BOTTOM] = (
-        union_left,
-        union_top,
-        union_right,
-        union_bottom,
-    )
-    out[_kb.F_FIRST] = rows[:, _kb.F_FIRST].min()
-    out[_kb.F_ANGLE] = int(angle)  # truncated toward zero, as Pixy does
+    out = np.zeros((), RAW_BLOB_DTYPE)
+    out["signature"] = min(forward, backward)
+    for field in ("area", "sum_x", "sum_y", "sum_xx", "sum_yy", "sum_xy"):
+        out[field] = rows[field].sum()
+    out["left"], out["top"], out["right"], out["bottom"] = union_left, union_top, union_right, union_bottom
+    out["first"] = rows["first"].min()
+    out["angle"] = int(angle)  # truncated toward zero, as Pixy does
     return out
 
 
@@ -161,7 +157,7 @@ def combine_color_codes(
     Parameters
     ----------
     raw:
-        ``int64[n, N_FIELDS]`` blob rows from the kernel (any order).
+        :data:`~pyxy.RAW_BLOB_DTYPE` blob records from the kernel (any order).
     cc_signatures:
         Signature numbers marked ``color_code=True``.
     mode:
@@ -172,11 +168,11 @@ def combine_color_codes(
     Returns
     -------
     numpy.ndarray
-        Raw rows: the plain blocks the mode keeps, then the code blocks.
+        Blob records: the plain blocks the mode keeps, then the code blocks.
     """
     if mode == "disabled" or len(raw) == 0:
         return raw
-    sig = raw[:, _kb.F_SIGNATURE]
+    sig = raw["signature"]
     if mode == "only":
         is_cc = np.ones(len(raw), np.bool_)
     else:
@@ -186,7 +182,7 @@ def combine_color_codes(
     candidates = raw[is_cc]
     codes = []
     if len(candidates) >= 2:
-        boxes = candidates[:, [_kb.F_LEFT, _kb.F_TOP, _kb.F_RIGHT, _kb.F_BOTTOM]]
+        boxes = np.stack([candidates[f].astype(np.int64) for f in ("left", "top", "right", "bottom")], axis=1)
         for group in _groups(len(candidates), _close_pairs(boxes, distance)):
             row = _code_row(candidates, group)
             if row is not None:
@@ -199,4 +195,4 @@ def combine_color_codes(
         plain = raw[~is_cc]
     if not codes:
         return plain
-    return np.concatenate([plain, np.array(codes, np.int64)])
+    return np.concatenate([plain, np.array(codes, RAW_BLOB_DTYPE)])

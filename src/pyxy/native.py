@@ -42,8 +42,9 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 from numpy.ctypeslib import ndpointer
 
-from pyxy._kernels.blobs import N_FIELDS
+from pyxy._kernels.blobs import RAW_BLOB_DTYPE
 from pyxy.blocks import Block
+from pyxy._validate import describe
 from pyxy.errors import FrameError, ParameterError, ProtocolError, PyxyError
 
 if TYPE_CHECKING:
@@ -152,7 +153,8 @@ class _Block(ctypes.Structure):
 
 
 #: ``struct pyxy_blob`` as a numpy dtype (the library is built with PYXY_MOMENTS=1).
-BLOB_DTYPE = np.dtype(_Blob)
+BLOB_DTYPE = RAW_BLOB_DTYPE
+assert np.dtype(_Blob).itemsize == BLOB_DTYPE.itemsize
 _BLOCK_DTYPE = np.dtype(_Block)
 
 _u8 = ndpointer(np.uint8, flags="C_CONTIGUOUS")
@@ -412,16 +414,16 @@ def find_blobs(
     min_run : int >= 1, shorter runs are dropped
     min_area : int >= 0, smaller blobs are not written
     x0, x1, y0, y1 : the region, 0 <= x0 < x1 <= W, 0 <= y0 < y1 <= H
-    out : int64[>= output_capacity(y1 - y0, x1 - x0, min_run, min_area), N_FIELDS], C-contiguous
+    out : RAW_BLOB_DTYPE[>= output_capacity(y1 - y0, x1 - x0, min_run, min_area)], C-contiguous
     """
     lib = load()
     if frame.strides[1:] != (3, 1) or frame.strides[0] < 3 * frame.shape[1]:
         frame = np.ascontiguousarray(frame)
     _check_region(frame, x0, x1, y0, y1, lib)
-    if out.ndim != 2 or out.shape[1] != N_FIELDS:
-        raise ParameterError(f"out must be int64[n, {N_FIELDS}], got shape {out.shape}")
+    if out.ndim != 1 or out.dtype != RAW_BLOB_DTYPE or not out.flags.c_contiguous or not out.flags.writeable:
+        raise ParameterError(f"out must be a writeable, C-contiguous RAW_BLOB_DTYPE[n] array, got {describe(out)}")
     capacity = len(out)
-    blobs = _blob_buffer(capacity)
+    blobs = out
     config = _workspace.config
     config.tables = tables.tables.ctypes.data
     config.min_area = min(min_area, 0xFFFFFFFF)
@@ -436,9 +438,7 @@ def find_blobs(
     if result == PYXY_DROPPED:  # out is sized for the worst case, so this is a bug
         raise PyxyError(f"pyxy_find_blobs dropped {lib.pyxy_dropped(_state(lib))} blobs: out has {capacity} rows")
     _check(result, "pyxy_find_blobs")
-    n = count.value
-    lib.pyxy_blobs_to_rows(blobs, n, out)
-    return n
+    return count.value
 
 
 class Stream:
@@ -493,31 +493,18 @@ class Stream:
         _check(self._lib.pyxy_push_row(self._state, row.ctypes.data), "pyxy_push_row")
 
     def end(self) -> np.ndarray:
-        """Finish the frame: its raw blob rows ``int64[n, N_FIELDS]``."""
+        """Finish the frame: its raw blob records (:data:`~pyxy.RAW_BLOB_DTYPE`)."""
         count = ctypes.c_size_t(0)
         result = _check(self._lib.pyxy_end(self._state, ctypes.byref(count)), "pyxy_end")
         self.dropped = int(self._lib.pyxy_dropped(self._state)) if result == PYXY_DROPPED else 0
-        rows = np.empty((count.value, N_FIELDS), np.int64)
-        self._lib.pyxy_blobs_to_rows(self._blobs, count.value, rows)
-        return rows
+        return self._blobs[: count.value].copy()
 
 
 # --------------------------------------------------------------------------- blocks and wire
 
 
 def _blobs_from_rows(raw: np.ndarray) -> np.ndarray:
-    from pyxy._kernels import blobs as kb
-
-    raw = np.asarray(raw, np.int64).reshape(-1, N_FIELDS)
-    blobs = np.zeros(len(raw), BLOB_DTYPE)
-    for name, column in (
-        ("signature", kb.F_SIGNATURE), ("area", kb.F_AREA), ("left", kb.F_LEFT), ("top", kb.F_TOP),
-        ("right", kb.F_RIGHT), ("bottom", kb.F_BOTTOM), ("sum_x", kb.F_SUM_X), ("sum_y", kb.F_SUM_Y),
-        ("sum_xx", kb.F_SUM_XX), ("sum_yy", kb.F_SUM_YY), ("sum_xy", kb.F_SUM_XY), ("first", kb.F_FIRST),
-        ("angle", kb.F_ANGLE),
-    ):  # fmt: skip
-        blobs[name] = raw[:, column]
-    return blobs
+    return np.array(raw, dtype=BLOB_DTYPE, copy=True).reshape(-1)
 
 
 def select_blobs(

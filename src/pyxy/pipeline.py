@@ -28,6 +28,7 @@ import numpy as np
 from pyxy import _backend
 from pyxy._kernels import blobs as _kb
 from pyxy._kernels import select as _ks
+from pyxy._kernels.blobs import MAX_FRAME_SIDE, RAW_BLOB_DTYPE
 from pyxy._validate import check_channels, check_frame, check_int, describe
 from pyxy.blocks import BLOCK_DTYPE, Blocks
 from pyxy.color import Channels, colour_table
@@ -44,8 +45,8 @@ def select_blocks(
     max_blocks_per_signature: int | None = None,
     orientation: bool = False,
 ) -> Blocks:
-    """Order raw blob rows (``int64[n, N_FIELDS]``), apply the caps, return :class:`Blocks`."""
-    raw = np.ascontiguousarray(raw, dtype=np.int64)
+    """Order raw blob records (:data:`~pyxy.RAW_BLOB_DTYPE`), apply the caps, return :class:`Blocks`."""
+    raw = np.ascontiguousarray(raw, dtype=RAW_BLOB_DTYPE)
     n = len(raw)
     capacity = n if max_blocks is None else min(n, max_blocks)
     rows = np.empty((capacity, _ks.N_BLOCK_FIELDS), np.int64)
@@ -161,7 +162,7 @@ class Pipeline:
         self.signatures = signatures
         # Scratch for the kernel's blob rows, reused between frames of one
         # shape; a thread that finds it busy allocates its own.
-        self._scratch = np.empty((0, _kb.N_FIELDS), np.int64)
+        self._scratch = np.empty(0, RAW_BLOB_DTYPE)
         self._scratch_lock = threading.Lock()
 
     @property
@@ -190,9 +191,9 @@ class Pipeline:
     def find_blobs(self, frame: np.ndarray) -> np.ndarray:
         """All blobs of ``frame`` with area >= min_area, unordered.
 
-        Returns the kernel's raw ``int64[n, N_FIELDS]`` rows (columns named
-        by ``pyxy._kernels.blobs.F_*``), including pixel sums and second
-        moments; for most uses :meth:`process` is what you want.
+        Returns the kernel's raw blob records (:data:`~pyxy.RAW_BLOB_DTYPE`:
+        box, area, pixel sums and second moments, the first pixel's raster
+        position); for most uses :meth:`process` is what you want.
         """
         frame = check_frame(frame)
         if self._scratch_lock.acquire(blocking=False):
@@ -215,6 +216,8 @@ class Pipeline:
     def _region(self, frame: np.ndarray) -> tuple[int, int, int, int]:
         """``(x0, x1, y0, y1)`` of the pixels to process in ``frame``."""
         rows, cols = frame.shape[0], frame.shape[1]
+        if rows > MAX_FRAME_SIDE or cols > MAX_FRAME_SIDE:
+            raise FrameError(f"frame must be at most {MAX_FRAME_SIDE} px on a side (16-bit blob coordinates), got {cols}x{rows}")
         if self._roi is None:
             return 0, cols, 0, rows
         x, y, w, h = self._roi
@@ -227,7 +230,7 @@ class Pipeline:
         return _kb.output_capacity(y1 - y0, x1 - x0, self._min_run, self._min_area)
 
     def _new_scratch(self, frame: np.ndarray) -> np.ndarray:
-        return np.empty((self._capacity(frame), _kb.N_FIELDS), np.int64)
+        return np.empty(self._capacity(frame), RAW_BLOB_DTYPE)
 
     def _scratch_for(self, frame: np.ndarray) -> np.ndarray:
         if len(self._scratch) < self._capacity(frame):
@@ -238,7 +241,7 @@ class Pipeline:
         x0, x1, y0, y1 = self._region(frame)
         if x1 <= x0 or y1 <= y0:
             return scratch[:0]
-        table, min_run, min_area = self._table.table, self._min_run, self._min_area
+        boxes, bgr, min_run, min_area = self._table.boxes, self._channels == "bgr", self._min_run, self._min_area
         if _backend.backend() == "native":  # the C kernel: the same rows (threads are a numba feature)
             n = _backend.native_find_blobs(
                 self._table, self._signatures, frame, min_run, min_area, x0, x1, y0, y1, scratch
@@ -251,11 +254,11 @@ class Pipeline:
             before = numba.get_num_threads()
             numba.set_num_threads(threads)
             try:
-                n = _kb.find_blobs_banded(frame, table, min_run, min_area, x0, x1, y0, y1, bands, threads, scratch)
+                n = _kb.find_blobs_banded(frame, boxes, bgr, min_run, min_area, x0, x1, y0, y1, bands, threads, scratch)
             finally:
                 numba.set_num_threads(before)
         else:
-            n = _kb.find_blobs(frame, table, min_run, min_area, x0, x1, y0, y1, scratch)
+            n = _kb.find_blobs(frame, boxes, bgr, min_run, min_area, x0, x1, y0, y1, scratch)
         return scratch[:n]
 
     def _select(self, raw: np.ndarray) -> Blocks:

@@ -1,30 +1,77 @@
-"""The fused frame kernel: classify, run-length filter and blob assembly in one pass.
+"""The fused frame kernel: classify, run-length filter and blob assembly, one row at a time.
 
-Data flow, one row at a time (no full-frame mask or label image exists)::
+Data flow, per row (no full-frame mask or label image exists)::
 
-    row of pixels --colour table--> segments (maximal stretches of
-        one signature, 0 included)
+    row of pixels --_row_levels--> V = max, D = max - min, T = hue numerator
+        --_row_hue_saturation--> H, S (exact OpenCV HSV_FULL levels)
+        --_row_box, once per signature box, highest slot first--> C: each
+        pixel's signature 0..7 (a row buffer, in cache)
+    C --_row_segments, 8 pixels per step where nothing changes--> segments
+        (maximal stretches of one signature, 0 included)
     segments --drop signature 0 and runs shorter than min_run--> runs
     runs x runs of the previous row --same signature, shared column--> union-find
-    blobs that no run of this row continued --area >= min_area--> output rows
+    blobs that no run of this row continued --area >= min_area--> RAW_BLOB_DTYPE rows
 
-Each blob lives in a *slot* of a small pool while it is open. A run that
-touches no run of the previous row opens a slot; a run that touches several
-blobs merges them (union-find with path halving; the absorbed slots are
-freed at the end of the row, once no run refers to them). A blob no run of
-the current row continued is finished: it is written out (when big enough)
-and its slot freed. At most two rows of runs are alive, so the pool needs
-``2 * (width // min_run + 1)`` slots whatever the frame holds.
+**Classification.** Every loop of the first three steps is branch-free and
+has no table lookup, so LLVM vectorises it (AVX2 here: 8 to 32 pixels per
+instruction). The levels are exactly OpenCV's: ``s = (d * S_DIV[v] + 2048)
+>> 12`` and ``h = (num * H_DIV[d] + 2048) >> 12 mod 256`` with OpenCV's
+12-bit division tables, but the two table entries are computed, not looked
+up (a vector gather is slow): with one float32 division ``q = 1 / (v * d)``
+(``v``, ``d`` at least 1), ``S_DIV[v] = int(1044480 * (q * d) + 0.5)`` and
+``H_DIV[d] = int(174762.67 * (q * v) + 0.5)``. IEEE float32 division and
+multiplication are correctly rounded on every machine, so this is a fixed
+function of ``(v, d)``; ``tests/test_color.py`` checks it equals both
+tables for every one of the 32896 pairs with ``d <= v``, and the whole
+classification against ``cv2.cvtColor`` for all 2**24 colours. A box test
+is ``(h - hue_min) mod 256 <= hue_span`` and the same for S and V, on
+uint8 lanes (32 pixels per instruction): boxes are tested from the highest
+slot down, each overwriting, so the lowest slot wins an overlap as on Pixy.
+
+Measured on the astronaut photograph at 320x200 with the three demo
+signatures, classification alone, one thread, this project's 2-core AMD
+EPYC VM (medians; the VM drifts by up to 2x, so each line compares methods
+measured in the same process):
+
+| method | tables | back to back | note |
+| --- | ---: | ---: | --- |
+| flat table over all 2**24 colours (the previous default) | 16 MB | 123-215 µs | cache misses on colourful photographs |
+| these row loops | 49 B | 130-140 µs, then 75-110 µs after the loop fixes below | no miss possible |
+| the same arithmetic per pixel, branchy | 2 KB | 650-750 µs | not vectorised |
+| exact HSV with S_DIV/H_DIV looked up per pixel | 2 KB | 113-136 µs for the S/H loop alone | scalar gathers |
+| (v, d) saturation-value table + a 192 KB triangular hue table | 256 KB | 360 µs | three dependent lookups a pixel |
+| two float32 divisions instead of one | 49 B | 1.1x the one-division loop | |
+
+Three rules made the difference between a vectorised loop and a scalar one
+(each measured 3-10x): ``error_model="numpy"`` (else numba guards every
+division with a zero test and a branch), every load unconditional (``cur =
+o[x]; o[x] = a if ok else cur``, never ``a if ok else o[x]``), and explicit
+int32/int16 casts after each operation (numba widens integer arithmetic to
+int64, which halves the lanes).
+
+**Runs.** The class row is read 8 pixels at a time as a uint64; a word
+equal to 8 copies of the current signature holds no boundary and is
+skipped (a 320-pixel row of a photograph has about 14 boundaries).
+
+**Assembly.** Each blob lives in a *slot* of a small pool while it is open.
+A run that touches no run of the previous row opens a slot; a run that
+touches several blobs merges them (union-find with path halving; the
+absorbed slots are freed at the end of the row, once no run refers to
+them). A blob no run of the current row continued is finished: it is
+written out (when big enough) and its slot freed. At most two rows of runs
+are alive, so the pool needs ``2 * (width // min_run + 1)`` slots whatever
+the frame holds.
 
 Frames can be cut into horizontal bands processed in parallel
 (:func:`find_blobs_banded`); blobs crossing a band border are stitched
 afterwards, exactly.
 
-Output rows are ``int64[N_FIELDS]`` with the columns named by the ``F_*``
-constants: signature, area, bounding box, the pixel sums from which the
-centroid and second moments follow, the raster position of the blob's
-first pixel (a unique, deterministic tie-break) and an angle (0 here; the
-colour-code stage fills it for code blocks).
+Output rows are :data:`RAW_BLOB_DTYPE` records, the layout of the C
+kernel's ``struct pyxy_blob`` (``native/include/pyxy.h``), so the native
+backend writes the same array: the signature, area, bounding box, the pixel
+sums from which the centroid and second moments follow, the raster
+position of the blob's first pixel (a unique, deterministic tie-break) and
+an angle (0 here; the colour-code stage fills it for code blocks).
 """
 
 from __future__ import annotations
@@ -32,29 +79,52 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-F_SIGNATURE = 0
-F_AREA = 1
-F_LEFT = 2
-F_TOP = 3
-F_RIGHT = 4
-F_BOTTOM = 5
-F_SUM_X = 6
-F_SUM_Y = 7
-F_SUM_XX = 8
-F_SUM_YY = 9
-F_SUM_XY = 10
-F_FIRST = 11
-F_ANGLE = 12  # 0 from the kernel; colour codes set it
-N_FIELDS = 13
+#: One blob as the kernels report it: ``struct pyxy_blob`` of the C kernel
+#: (``native/include/pyxy.h``, built with PYXY_MOMENTS=1), 64 bytes.
+#: Coordinates are pixels of the whole frame; ``first = y * frame_width + x``
+#: of the blob's first pixel in raster order; the sums run over the blob's
+#: pixels (centroid ``sum_x / area``, ...). Coordinates are unsigned 16-bit,
+#: so read them into wider integers before subtracting
+#: (``blobs["left"].astype(np.int64)``); frames are at most 65535 px a side.
+RAW_BLOB_DTYPE = np.dtype(
+    {
+        "names": [
+            "sum_x", "sum_y", "sum_xx", "sum_yy", "sum_xy", "area", "first",
+            "left", "top", "right", "bottom", "signature", "angle",
+        ],
+        "formats": ["<i8"] * 5 + ["<u4", "<u4"] + ["<u2"] * 5 + ["<i2"],
+    },
+    align=True,
+)  # fmt: skip
+#: Widest and tallest frame the blob rows can describe.
+MAX_FRAME_SIDE = 0xFFFF
+
+# Columns of the kernel's private blob pool (int64, one row per open blob).
+_AREA, _LEFT, _TOP, _RIGHT, _BOTTOM = 0, 1, 2, 3, 4
+_SUM_X, _SUM_Y, _SUM_XX, _SUM_YY, _SUM_XY = 5, 6, 7, 8, 9
+_FIRST, _SIG = 10, 11
+_N_STATS = 12
 
 _OPEN = -1
 _DONE = -2
+
+_I16 = np.int16
+_I32 = np.int32
+_F32 = np.float32
+_U8 = np.uint8
+#: 8 copies of a byte: ``b * _BYTES`` is a uint64 of 8 pixels of class b.
+_BYTES = np.uint64(0x0101010101010101)
 
 
 def output_capacity(rows: int, cols: int, min_run: int, min_area: int) -> int:
     """Most blobs a rows x cols region can produce: each kept blob has at least
     ``max(min_run, min_area, 1)`` pixels and blobs are disjoint."""
     return rows * cols // max(min_run, min_area, 1) + 1
+
+
+def row_stride(cols: int) -> int:
+    """Bytes per row buffer for rows of ``cols`` pixels: a multiple of 8 with a spare word."""
+    return (cols + 15) // 8 * 8
 
 
 BANDS_PER_THREAD = 3
@@ -86,17 +156,152 @@ def band_capacity(rows, cols, min_run, min_area):
     return rows * cols // max(min_run, min_area, 1) + 2 * (cols // min_run + 1) + 2
 
 
-@njit(cache=True, nogil=True, inline="always")
-def _absorb(dst, i, src, j):
-    """Fold blob row ``src[j]`` into ``dst[i]``: areas and sums add, boxes union."""
-    dst[i, F_AREA] += src[j, F_AREA]
-    dst[i, F_LEFT] = min(dst[i, F_LEFT], src[j, F_LEFT])
-    dst[i, F_TOP] = min(dst[i, F_TOP], src[j, F_TOP])
-    dst[i, F_RIGHT] = max(dst[i, F_RIGHT], src[j, F_RIGHT])
-    dst[i, F_BOTTOM] = max(dst[i, F_BOTTOM], src[j, F_BOTTOM])
-    for f in range(F_SUM_X, F_SUM_XY + 1):
-        dst[i, f] += src[j, f]
-    dst[i, F_FIRST] = min(dst[i, F_FIRST], src[j, F_FIRST])
+# --------------------------------------------------------------------------- one row's classes
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _levels(r, g, b):  # pragma: no cover - inlined by numba
+    """``(v, d, num)`` of one pixel: max, max - min, and OpenCV's hue numerator (which channel is max)."""
+    v = max(r, max(g, b))
+    d = _U8(v - min(r, min(g, b)))
+    di = _I16(d)
+    from_r = _I16(_I16(g) - _I16(b))
+    from_g = _I16(_I16(_I16(b) - _I16(r)) + _I16(di * _I16(2)))
+    from_b = _I16(_I16(_I16(r) - _I16(g)) + _I16(di * _I16(4)))
+    num = from_b if v != g else from_g
+    num = from_r if v == r else num
+    return v, d, num
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _row_levels(pixels, bgr, n, v_out, d_out, t_out):
+    """Fill ``v_out``, ``d_out`` (uint8) and ``t_out`` (int16) for ``n`` packed pixels (``uint8[3 n]``).
+
+    Two loops rather than a channel index, so each is a constant-stride
+    load that LLVM vectorises.
+    """
+    if bgr:
+        for x in range(n):
+            v, d, num = _levels(pixels[3 * x + 2], pixels[3 * x + 1], pixels[3 * x])
+            v_out[x] = v
+            d_out[x] = d
+            t_out[x] = num
+    else:
+        for x in range(n):
+            v, d, num = _levels(pixels[3 * x], pixels[3 * x + 1], pixels[3 * x + 2])
+            v_out[x] = v
+            d_out[x] = d
+            t_out[x] = num
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _row_hue_saturation(v_in, d_in, t_in, n, h_out, s_out):
+    """Exact HSV_FULL hue and saturation from ``_row_levels``' output (see the module docstring)."""
+    for x in range(n):
+        v = _I32(v_in[x])
+        d = _I32(d_in[x])
+        num = _I32(t_in[x])
+        fv = _F32(max(v, _I32(1)))
+        fd = _F32(max(d, _I32(1)))
+        q = _F32(1.0) / (fv * fd)
+        s_div = _I32(_F32(1044480.0) * (q * fd) + _F32(0.5))
+        h_div = _I32(_F32(1048576.0 / 6.0) * (q * fv) + _F32(0.5))
+        s = _I32(_I32(_I32(d * s_div) + _I32(2048)) >> _I32(12))
+        h = _I32(_I32(_I32(_I32(num * h_div) + _I32(2048)) >> _I32(12)) & _I32(255))
+        h_out[x] = _U8(h)
+        s_out[x] = _U8(s)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _row_box(h_in, s_in, v_in, n, slot, h_lo, h_span, s_lo, s_span, v_lo, v_span, out):
+    """``out[x] = slot`` where pixel x lies in the box, else unchanged."""
+    for x in range(n):
+        inside = (
+            (_U8(h_in[x] - h_lo) <= h_span) & (_U8(s_in[x] - s_lo) <= s_span) & (_U8(v_in[x] - v_lo) <= v_span)
+        )
+        cur = out[x]
+        out[x] = slot if inside else cur
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _row_clear(out, n):
+    for x in range(n):
+        out[x] = 0
+
+
+@njit(cache=True, nogil=True)
+def classify_row(pixels, n, bgr, boxes, levels, hue_numerator, out):
+    """Signatures 0..7 of ``n`` packed pixels into ``out[:n]``.
+
+    Parameters
+    ----------
+    pixels : uint8[>= 3 n], the pixels' bytes in memory order
+    n : int, pixels
+    bgr : bool, channel order (else RGB)
+    boxes : uint8[k, 7], ``pyxy.color.signature_boxes`` (slot order)
+    levels : uint8[4, >= n], scratch for V, D, H, S
+    hue_numerator : int16[>= n], scratch
+    out : uint8[>= n]
+    """
+    v = levels[0]
+    d = levels[1]
+    h = levels[2]
+    s = levels[3]
+    _row_levels(pixels, bgr, n, v, d, hue_numerator)
+    _row_hue_saturation(v, d, hue_numerator, n, h, s)
+    _row_clear(out, n)
+    for k in range(boxes.shape[0] - 1, -1, -1):
+        _row_box(h, s, v, n, boxes[k, 0], boxes[k, 1], boxes[k, 2], boxes[k, 3], boxes[k, 4], boxes[k, 5], boxes[k, 6], out)
+
+
+@njit(cache=True, nogil=True)
+def classify_frame(frame, boxes, bgr, out):
+    """Fill ``out`` (H x W uint8) with each pixel's signature 0..7; ``frame`` is C-contiguous H x W x 3."""
+    rows, cols = frame.shape[0], frame.shape[1]
+    stride = (cols + 15) // 8 * 8
+    levels = np.empty((4, stride), np.uint8)
+    numerator = np.empty(stride, np.int16)
+    flat = frame.reshape(rows * cols * 3)
+    for y in range(rows):
+        classify_row(flat[y * cols * 3 : (y + 1) * cols * 3], cols, bgr, boxes, levels, numerator, out[y])
+
+
+@njit(cache=True, nogil=True)
+def _row_segments(classes, n, x0, seg_start, seg_sig):
+    """Maximal stretches of one class in ``classes[:n]``: starts (plus x0) and classes; returns how many.
+
+    ``seg_start[count]`` is set to ``x0 + n``, the end of the last one.
+    ``classes`` is a row buffer whose length is a multiple of 8.
+    """
+    words = classes.view(np.uint64)
+    n_seg = 0
+    last = np.int64(-1)
+    fill = np.uint64(0xFFFFFFFFFFFFFFFF)  # no class is 255, so the first word always starts a segment
+    n_words = n >> 3
+    for i in range(n_words):
+        if words[i] == fill:
+            continue
+        base = i << 3
+        for b in range(8):
+            s = np.int64(classes[base + b])
+            if s != last:
+                seg_start[n_seg] = x0 + base + b
+                seg_sig[n_seg] = s
+                n_seg += 1
+                last = s
+        fill = np.uint64(last) * _BYTES
+    for x in range(n_words << 3, n):
+        s = np.int64(classes[x])
+        if s != last:
+            seg_start[n_seg] = x0 + x
+            seg_sig[n_seg] = s
+            n_seg += 1
+            last = s
+    seg_start[n_seg] = x0 + n
+    return n_seg
+
+
+# --------------------------------------------------------------------------- assembly
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -107,10 +312,60 @@ def _find(parent, slot):
     return slot
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _absorb(stats, i, j):
+    """Fold pool row ``j`` into ``i``: areas and sums add, boxes union."""
+    stats[i, _AREA] += stats[j, _AREA]
+    stats[i, _LEFT] = min(stats[i, _LEFT], stats[j, _LEFT])
+    stats[i, _TOP] = min(stats[i, _TOP], stats[j, _TOP])
+    stats[i, _RIGHT] = max(stats[i, _RIGHT], stats[j, _RIGHT])
+    stats[i, _BOTTOM] = max(stats[i, _BOTTOM], stats[j, _BOTTOM])
+    for f in range(_SUM_X, _SUM_XY + 1):
+        stats[i, f] += stats[j, f]
+    stats[i, _FIRST] = min(stats[i, _FIRST], stats[j, _FIRST])
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _write_blob(out, k, stats, i):
+    blob = out[k]
+    blob.sum_x = stats[i, _SUM_X]
+    blob.sum_y = stats[i, _SUM_Y]
+    blob.sum_xx = stats[i, _SUM_XX]
+    blob.sum_yy = stats[i, _SUM_YY]
+    blob.sum_xy = stats[i, _SUM_XY]
+    blob.area = stats[i, _AREA]
+    blob.first = stats[i, _FIRST]
+    blob.left = stats[i, _LEFT]
+    blob.top = stats[i, _TOP]
+    blob.right = stats[i, _RIGHT]
+    blob.bottom = stats[i, _BOTTOM]
+    blob.signature = stats[i, _SIG]
+    blob.angle = 0
+
+
+@njit(cache=True, nogil=True, inline="always")
+def absorb_blob(dst, i, src, j):
+    """Fold blob record ``src[j]`` into ``dst[i]``: areas and sums add, boxes union."""
+    a = dst[i]
+    b = src[j]
+    a.area += b.area
+    a.left = min(a.left, b.left)
+    a.top = min(a.top, b.top)
+    a.right = max(a.right, b.right)
+    a.bottom = max(a.bottom, b.bottom)
+    a.sum_x += b.sum_x
+    a.sum_y += b.sum_y
+    a.sum_xx += b.sum_xx
+    a.sum_yy += b.sum_yy
+    a.sum_xy += b.sum_xy
+    a.first = min(a.first, b.first)
+
+
 @njit(cache=True, nogil=True)
 def find_band(
-    frame, table, min_run, min_area, x0, x1, y0, y1, pin_top, keep_bottom, out, is_border, top_runs, bottom_runs, n_edge
-):
+    frame, boxes, bgr, min_run, min_area, x0, x1, y0, y1, pin_top, keep_bottom, out, is_border, top_runs, bottom_runs,
+    n_edge,
+):  # fmt: skip
     """Find the blobs of rows ``y0..y1-1``, columns ``x0..x1-1`` of ``frame``; return how many were written.
 
     Coordinates stay frame coordinates. With ``pin_top`` / ``keep_bottom``
@@ -127,22 +382,29 @@ def find_band(
 
     Parameters
     ----------
-    frame : uint8[H, W, 3], C-contiguous
-    table : uint8[2**24], the colour table (see ``pyxy._kernels.color``)
+    frame : uint8[H, W, 3], C-contiguous, H and W at most MAX_FRAME_SIDE
+    boxes : uint8[k, 7], ``pyxy.color.signature_boxes``
+    bgr : bool, channel order of the frame (else RGB)
     min_run : int >= 1, shorter runs are dropped
     min_area : int >= 0, smaller blobs are not written (unless border blobs)
     x0, x1, y0, y1 : the region, 0 <= x0 < x1 <= W, 0 <= y0 < y1 <= H
     pin_top, keep_bottom : bool, see above
-    out : int64[>= band_capacity(y1 - y0, x1 - x0, ...), N_FIELDS]
+    out : RAW_BLOB_DTYPE[>= band_capacity(y1 - y0, x1 - x0, ...)]
     is_border : bool[len(out)]
     top_runs, bottom_runs : int64[(x1 - x0) // min_run + 1, 4]
     n_edge : int64[2]
     """
     cols = frame.shape[1]
-    max_runs = (x1 - x0) // min_run + 1
+    width = x1 - x0
+    flat = frame.reshape(frame.shape[0] * cols * 3)
+    stride = (width + 15) // 8 * 8
+    levels = np.empty((4, stride), np.uint8)
+    numerator = np.empty(stride, np.int16)
+    classes = np.empty(stride, np.uint8)
+    max_runs = width // min_run + 1
     pool = 3 * max_runs + 2
-    seg_start = np.empty(x1 - x0 + 2, np.int64)
-    seg_sig = np.empty(x1 - x0 + 2, np.int64)
+    seg_start = np.empty(width + 2, np.int64)
+    seg_sig = np.empty(width + 2, np.int64)
     # Runs of the previous and current row: row parity p uses entries
     # p * max_runs ... p * max_runs + n_runs[p] - 1.
     r_start = np.empty(2 * max_runs, np.int64)
@@ -154,7 +416,7 @@ def find_band(
     state = np.empty(pool, np.int64)  # row last continued, _OPEN or _DONE
     pinned = np.zeros(pool, np.bool_)
     emitted = np.full(pool, -1, np.int64)  # out row of a written root
-    stats = np.empty((pool, N_FIELDS), np.int64)
+    stats = np.empty((pool, _N_STATS), np.int64)
     free = np.empty(pool, np.int64)
     for i in range(pool):
         free[i] = pool - 1 - i
@@ -173,23 +435,9 @@ def find_band(
         n_cur = 0
         n_merged = 0
         if y < y1:
-            n_seg = 0
-            last = np.int64(-1)
-            # Index a row view from 0: numba then knows the index is never
-            # negative and skips its wraparound check (measured ~20% faster
-            # than indexing frame[y, x, c] with x from x0).
-            row = frame[y, x0:x1]
-            for i in range(x1 - x0):
-                s = np.int64(table[np.int64(row[i, 0]) << 16 | np.int64(row[i, 1]) << 8 | np.int64(row[i, 2])])
-                # Signature changes are rare along a row of a real image, so
-                # this branch predicts well (measured faster than a
-                # branch-free store per pixel).
-                if s != last:
-                    seg_start[n_seg] = x0 + i
-                    seg_sig[n_seg] = s
-                    n_seg += 1
-                    last = s
-            seg_start[n_seg] = x1
+            first = (y * cols + x0) * 3
+            classify_row(flat[first : first + 3 * width], width, bgr, boxes, levels, numerator, classes)
+            n_seg = _row_segments(classes, width, x0, seg_start, seg_sig)
             j = 0
             for g in range(n_seg):
                 sig = seg_sig[g]
@@ -211,7 +459,7 @@ def find_band(
                             if pinned[root] and not pinned[label]:
                                 label, root = root, label
                             parent[root] = label
-                            _absorb(stats, label, stats, root)
+                            _absorb(stats, label, root)
                             merged[n_merged] = root
                             n_merged += 1
                     k += 1
@@ -221,28 +469,28 @@ def find_band(
                     parent[label] = label
                     state[label] = _OPEN
                     pinned[label] = pin_top and y == y0
-                    stats[label, F_SIGNATURE] = sig
-                    stats[label, F_AREA] = 0
-                    stats[label, F_LEFT] = start
-                    stats[label, F_TOP] = y
-                    stats[label, F_RIGHT] = end
-                    stats[label, F_BOTTOM] = y
-                    for f in range(F_SUM_X, F_SUM_XY + 1):
+                    stats[label, _SIG] = sig
+                    stats[label, _AREA] = 0
+                    stats[label, _LEFT] = start
+                    stats[label, _TOP] = y
+                    stats[label, _RIGHT] = end
+                    stats[label, _BOTTOM] = y
+                    for f in range(_SUM_X, _SUM_XY + 1):
                         stats[label, f] = 0
-                    stats[label, F_FIRST] = y * cols + start
+                    stats[label, _FIRST] = y * cols + start
                 # Add the run: closed-form sums over x = start..end on row y.
                 n = end - start + 1
                 sum_x = (start + end) * n // 2
                 sum_xx = (end * (end + 1) * (2 * end + 1) - (start - 1) * start * (2 * start - 1)) // 6
-                stats[label, F_AREA] += n
-                stats[label, F_LEFT] = min(stats[label, F_LEFT], start)
-                stats[label, F_RIGHT] = max(stats[label, F_RIGHT], end)
-                stats[label, F_BOTTOM] = y
-                stats[label, F_SUM_X] += sum_x
-                stats[label, F_SUM_Y] += y * n
-                stats[label, F_SUM_XX] += sum_xx
-                stats[label, F_SUM_YY] += y * y * n
-                stats[label, F_SUM_XY] += y * sum_x
+                stats[label, _AREA] += n
+                stats[label, _LEFT] = min(stats[label, _LEFT], start)
+                stats[label, _RIGHT] = max(stats[label, _RIGHT], end)
+                stats[label, _BOTTOM] = y
+                stats[label, _SUM_X] += sum_x
+                stats[label, _SUM_Y] += y * n
+                stats[label, _SUM_XX] += sum_xx
+                stats[label, _SUM_YY] += y * y * n
+                stats[label, _SUM_XY] += y * sum_x
                 r_start[curo + n_cur] = start
                 r_end[curo + n_cur] = end
                 r_sig[curo + n_cur] = sig
@@ -273,10 +521,8 @@ def find_band(
             if state[root] != y and state[root] != _DONE:
                 state[root] = _DONE
                 border = pinned[root] or (keep_bottom and y == y1)
-                if border or stats[root, F_AREA] >= min_area:
-                    for f in range(F_ANGLE):
-                        out[n_out, f] = stats[root, f]
-                    out[n_out, F_ANGLE] = 0
+                if border or stats[root, _AREA] >= min_area:
+                    _write_blob(out, n_out, stats, root)
                     is_border[n_out] = border
                     emitted[root] = n_out
                     n_out += 1
@@ -298,17 +544,17 @@ def find_band(
 
 
 @njit(cache=True, nogil=True)
-def find_blobs(frame, table, min_run, min_area, x0, x1, y0, y1, out):
+def find_blobs(frame, boxes, bgr, min_run, min_area, x0, x1, y0, y1, out):
     """Find the blobs of the region ``x0..x1-1`` x ``y0..y1-1`` of ``frame``; return how many.
 
-    ``out`` is ``int64[>= output_capacity(y1 - y0, x1 - x0, ...), N_FIELDS]``;
+    ``out`` is ``RAW_BLOB_DTYPE[>= output_capacity(y1 - y0, x1 - x0, ...)]``;
     blobs with area < ``min_area`` are not written. See :func:`find_band`.
     """
     no_edges = np.empty((0, 4), np.int64)
     is_border = np.empty(out.shape[0], np.bool_)
     n_edge = np.zeros(2, np.int64)
     return find_band(
-        frame, table, min_run, min_area, x0, x1, y0, y1, False, False, out, is_border, no_edges, no_edges, n_edge
+        frame, boxes, bgr, min_run, min_area, x0, x1, y0, y1, False, False, out, is_border, no_edges, no_edges, n_edge
     )
 
 
@@ -321,7 +567,7 @@ def _join(parent, a, b):
 
 
 @njit(cache=True, parallel=True)
-def find_blobs_banded(frame, table, min_run, min_area, x0, x1, y0, y1, n_bands, n_threads, out):
+def find_blobs_banded(frame, boxes, bgr, min_run, min_area, x0, x1, y0, y1, n_bands, n_threads, out):
     """:func:`find_blobs` with the region cut into ``n_bands`` horizontal bands run on ``n_threads`` threads.
 
     Each band is processed by :func:`find_band`; blobs that touch a band
@@ -336,7 +582,7 @@ def find_blobs_banded(frame, table, min_run, min_area, x0, x1, y0, y1, n_bands, 
     max_runs = width // min_run + 1
     band_rows = (rows + n_bands - 1) // n_bands
     cap = band_capacity(band_rows, width, min_run, min_area)
-    outs = np.empty((n_bands, cap, N_FIELDS), np.int64)
+    outs = np.empty((n_bands, cap), out.dtype)
     borders = np.zeros((n_bands, cap), np.bool_)
     tops = np.empty((n_bands, max_runs, 4), np.int64)
     bottoms = np.empty((n_bands, max_runs, 4), np.int64)
@@ -353,7 +599,7 @@ def find_blobs_banded(frame, table, min_run, min_area, x0, x1, y0, y1, n_bands, 
             bottom = min(y1, top + band_rows)
             if top < bottom:
                 counts[b] = find_band(
-                    frame, table, min_run, min_area, x0, x1, top, bottom, b > 0, b < n_bands - 1,
+                    frame, boxes, bgr, min_run, min_area, x0, x1, top, bottom, b > 0, b < n_bands - 1,
                     outs[b], borders[b], tops[b], bottoms[b], edges[b],
                 )  # fmt: skip
     # Blob i of band b gets id offset[b] + i; join border blobs that meet across a border.
@@ -380,8 +626,7 @@ def find_blobs_banded(frame, table, min_run, min_area, x0, x1, y0, y1, n_bands, 
     for b in range(n_bands):
         for i in range(counts[b]):
             if not borders[b, i]:
-                for f in range(N_FIELDS):
-                    out[n_out, f] = outs[b, i, f]
+                out[n_out] = outs[b, i]
                 n_out += 1
                 continue
             root = _find(parent, offset[b] + i)
@@ -390,11 +635,10 @@ def find_blobs_banded(frame, table, min_run, min_area, x0, x1, y0, y1, n_bands, 
             rb = 0
             while offset[rb + 1] <= root:
                 rb += 1
-            _absorb(outs[rb], root - offset[rb], outs[b], i)
+            absorb_blob(outs[rb], root - offset[rb], outs[b], i)
     for b in range(n_bands):
         for i in range(counts[b]):
-            if borders[b, i] and _find(parent, offset[b] + i) == offset[b] + i and outs[b, i, F_AREA] >= min_area:
-                for f in range(N_FIELDS):
-                    out[n_out, f] = outs[b, i, f]
+            if borders[b, i] and _find(parent, offset[b] + i) == offset[b] + i and outs[b, i].area >= min_area:
+                out[n_out] = outs[b, i]
                 n_out += 1
     return n_out

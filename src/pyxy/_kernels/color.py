@@ -1,21 +1,14 @@
-"""Colour kernels: exact OpenCV HSV_FULL, the all-colour class table, classification.
+"""Colour kernel: exact OpenCV HSV_FULL, one pixel at a time.
 
 Data flow::
 
-    bit-class tables (HClass, SClass, VClass) --all_colour_classes--> uint8[2**24]
-    frame + that colour table --classify_frame--> H x W signature image
+    frame --hsv_full_image--> H x W x 3 uint8 (planes H, S, V), for pyxy.hsv_full
 
-The colour table is indexed by the pixel's three bytes in memory order
-(``c0 << 16 | c1 << 8 | c2``); the channel order (RGB or BGR) is baked in
-when it is built, so the pixel kernels never need to know it.
-
-Why a flat 16 MB table: it is exact by construction and costs one load per
-pixel. Measured against a two-level table (a 32768-entry table of 5-bit
-cells pointing at 512-byte blocks, 1.3 MB for three signatures), the flat
-table classified 320x200 photographs in 39-55 µs against 78-83 µs and 4K
-frames in 7.8-11.6 ms against 12.7-15.8 ms on this project's 2-core VM
-(astronaut, rocket and retina photographs, three signatures): the second,
-dependent load costs more than the flat table's cache misses.
+This is the plain, branchy reference form of the arithmetic, with OpenCV's
+own 12-bit division tables passed in. The fused frame kernel
+(``_kernels.blobs``) computes the same levels vectorised, a row at a time,
+and classifies them there; the tests hold both to ``cv2.cvtColor`` over
+all 2**24 colours.
 """
 
 from __future__ import annotations
@@ -23,7 +16,6 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-N_COLOURS = 1 << 24
 
 
 @njit(cache=True, nogil=True)
@@ -63,24 +55,3 @@ def hsv_full_image(frame, bgr, sdiv, hdiv, out):
             out[y, x, 0] = h
             out[y, x, 1] = s
             out[y, x, 2] = v
-
-
-@njit(cache=True, nogil=True)
-def all_colour_classes(hclass, sclass, vclass, lowbit, bgr, sdiv, hdiv, out):
-    """Classify every colour: ``out[c0 << 16 | c1 << 8 | c2]`` = signature 0..7."""
-    i = 0
-    for c0 in range(256):
-        for c1 in range(256):
-            for c2 in range(256):
-                h, s, v = hsv_full_pixel(c0, c1, c2, bgr, sdiv, hdiv)
-                out[i] = lowbit[hclass[h] & sclass[s] & vclass[v]]
-                i += 1
-
-
-@njit(cache=True, nogil=True)
-def classify_frame(frame, table, out):
-    """Fill ``out`` (H x W uint8) with each pixel's signature 0..7."""
-    rows, cols = frame.shape[0], frame.shape[1]
-    for y in range(rows):
-        for x in range(cols):
-            out[y, x] = table[np.int64(frame[y, x, 0]) << 16 | np.int64(frame[y, x, 1]) << 8 | np.int64(frame[y, x, 2])]

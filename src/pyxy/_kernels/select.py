@@ -2,7 +2,7 @@
 
 Data flow::
 
-    raw blob rows (int64[n, N_FIELDS] from blobs.find_blobs)
+    raw blob records (RAW_BLOB_DTYPE[n] from blobs.find_blobs)
         --sort by (-area, signature, top, left, first pixel)-->
         --keep the max_per_signature largest of each signature, then max_blocks-->
         --Pixy field formulas, shape from the second moments--> int64[k, N_BLOCK_FIELDS]
@@ -19,21 +19,6 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from pyxy._kernels.blobs import (
-    F_ANGLE,
-    F_AREA,
-    F_BOTTOM,
-    F_FIRST,
-    F_LEFT,
-    F_RIGHT,
-    F_SIGNATURE,
-    F_SUM_X,
-    F_SUM_XX,
-    F_SUM_XY,
-    F_SUM_Y,
-    F_SUM_YY,
-    F_TOP,
-)
 
 # Column order of BLOCK_DTYPE (pyxy.blocks); cx, cy and the shape figures are float64 bit patterns.
 B_SIGNATURE, B_X, B_Y, B_WIDTH, B_HEIGHT, B_ANGLE, B_AREA, B_CX, B_CY, B_INDEX, B_AGE = range(11)
@@ -46,15 +31,17 @@ MAX_PLAIN_SIGNATURE = 7
 @njit(cache=True, nogil=True, inline="always")
 def _before(raw, a, b):
     """Whether blob ``a`` is reported before blob ``b``."""
-    if raw[a, F_AREA] != raw[b, F_AREA]:
-        return raw[a, F_AREA] > raw[b, F_AREA]
-    if raw[a, F_SIGNATURE] != raw[b, F_SIGNATURE]:
-        return raw[a, F_SIGNATURE] < raw[b, F_SIGNATURE]
-    if raw[a, F_TOP] != raw[b, F_TOP]:
-        return raw[a, F_TOP] < raw[b, F_TOP]
-    if raw[a, F_LEFT] != raw[b, F_LEFT]:
-        return raw[a, F_LEFT] < raw[b, F_LEFT]
-    return raw[a, F_FIRST] < raw[b, F_FIRST]
+    p = raw[a]
+    q = raw[b]
+    if p.area != q.area:
+        return p.area > q.area
+    if p.signature != q.signature:
+        return p.signature < q.signature
+    if p.top != q.top:
+        return p.top < q.top
+    if p.left != q.left:
+        return p.left < q.left
+    return p.first < q.first
 
 
 @njit(cache=True, nogil=True)
@@ -117,7 +104,7 @@ def select_blocks(raw, n, max_blocks, max_per_signature, orientation, out, out_f
 
     Parameters
     ----------
-    raw : int64[>= n, N_FIELDS], blob rows from ``find_blobs``
+    raw : RAW_BLOB_DTYPE[>= n], blob records from ``find_blobs``
     n : number of valid rows
     max_blocks, max_per_signature : caps, -1 for none
     orientation : bool
@@ -129,39 +116,39 @@ def select_blocks(raw, n, max_blocks, max_per_signature, orientation, out, out_f
     top_code = 0
     if max_per_signature >= 0:
         for i in range(n):
-            top_code = max(top_code, raw[i, F_SIGNATURE])
+            top_code = max(top_code, np.int64(raw[i].signature))
     counts = np.zeros(top_code + 1, np.int64)
     k = 0
     for i in range(n):
         if k >= limit:
             break
-        r = order[i]
-        sig = raw[r, F_SIGNATURE]
+        blob = raw[order[i]]
+        sig = np.int64(blob.signature)
         if max_per_signature >= 0:
             if counts[sig] >= max_per_signature:
                 continue
             counts[sig] += 1
-        left = raw[r, F_LEFT]
-        top = raw[r, F_TOP]
-        width = raw[r, F_RIGHT] - left + 1
-        height = raw[r, F_BOTTOM] - top + 1
-        area = raw[r, F_AREA]
+        left = np.int64(blob.left)
+        top = np.int64(blob.top)
+        width = np.int64(blob.right) - left + 1
+        height = np.int64(blob.bottom) - top + 1
+        area = np.int64(blob.area)
         out[k, B_SIGNATURE] = sig
         out[k, B_X] = left + width // 2
         out[k, B_Y] = top + height // 2
         out[k, B_WIDTH] = width
         out[k, B_HEIGHT] = height
-        cx = raw[r, F_SUM_X] / area
-        cy = raw[r, F_SUM_Y] / area
-        mu20 = max(raw[r, F_SUM_XX] / area - cx * cx, 0.0)
-        mu02 = max(raw[r, F_SUM_YY] / area - cy * cy, 0.0)
-        mu11 = raw[r, F_SUM_XY] / area - cx * cy
+        cx = blob.sum_x / area
+        cy = blob.sum_y / area
+        mu20 = max(blob.sum_xx / area - cx * cx, 0.0)
+        mu02 = max(blob.sum_yy / area - cy * cy, 0.0)
+        mu11 = blob.sum_xy / area - cx * cy
         half_diff = (mu20 - mu02) / 2
         spread = np.sqrt(half_diff * half_diff + mu11 * mu11)
         mean = (mu20 + mu02) / 2
         major = 4.0 * np.sqrt(mean + spread)
         minor = 4.0 * np.sqrt(max(mean - spread, 0.0))
-        out[k, B_ANGLE] = raw[r, F_ANGLE]
+        out[k, B_ANGLE] = blob.angle
         if orientation and sig <= MAX_PLAIN_SIGNATURE:
             # Image y points down, so the counter-clockwise angle is the negated one.
             degrees = -np.degrees(0.5 * np.arctan2(2.0 * mu11, mu20 - mu02))
