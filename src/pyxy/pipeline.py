@@ -188,6 +188,11 @@ class Pipeline:
     threads = property(lambda self: self._threads, doc="Numba threads a frame is processed on.")
     orientation = property(lambda self: self._orientation, doc="Whether plain blocks get their major axis angle.")
 
+    @property
+    def table_nbytes(self) -> int:
+        """Bytes of colour-classification tables this pipeline holds (its signature boxes: at most 49)."""
+        return self._table.nbytes
+
     def find_blobs(self, frame: np.ndarray) -> np.ndarray:
         """All blobs of ``frame`` with area >= min_area, unordered.
 
