@@ -76,17 +76,19 @@ def test_more_bands_than_threads_are_dealt_out_and_stitched_exactly(min_run: int
     # The kernel directly: every band count on 1, 2 and 3 threads gives the
     # single-pass rows (as a set: the banded kernel emits in another order).
     frame = load_rgb(ASTRONAUT)
-    table = pyxy.Pipeline(SIGS)._table.table
+    boxes = pyxy.color.colour_table(SIGS).boxes
     height, width = frame.shape[:2]
 
     def rows(n: int, out: np.ndarray) -> list[tuple[int, ...]]:
-        return sorted(tuple(int(v) for v in row) for row in out[:n])
+        return sorted(tuple(int(v) for v in row) for row in out[:n].tolist())
 
-    out = np.empty((kb.output_capacity(height, width, min_run, 0), kb.N_FIELDS), np.int64)
-    one = rows(kb.find_blobs(frame, table, min_run, 0, 0, width, 0, height, out), out)
+    out = np.empty(kb.output_capacity(height, width, min_run, 0), kb.RAW_BLOB_DTYPE)
+    work = np.empty(kb.work_size(width, min_run), np.int64)
+    row_bytes = np.empty(kb.row_bytes_size(width), np.uint8)
+    one = rows(kb.find_blobs(frame, boxes, False, min_run, 0, 0, width, 0, height, out, work, row_bytes), out)
     for n_threads in (1, 2, 3):
         for n_bands in (1, 2, 5, 6, 13, height):
-            n = kb.find_blobs_banded(frame, table, min_run, 0, 0, width, 0, height, n_bands, n_threads, out)
+            n = kb.find_blobs_banded(frame, boxes, False, min_run, 0, 0, width, 0, height, n_bands, n_threads, out)
             assert rows(n, out) == one, (n_bands, n_threads)
 
 

@@ -25,8 +25,8 @@ import numpy as np
 
 __all__ = ["BLOCK_DTYPE", "Block", "Blocks"]
 
-#: Layout of ``Blocks.array``: fifteen 8-byte fields, so the kernels can fill
-#: it as rows of int64 (``pyxy._kernels.select``). Unknown optional fields
+#: Layout of ``Blocks.array``: fifteen 8-byte fields, filled record by record
+#: by the selection kernel (``pyxy._kernels.select``). Unknown optional fields
 #: are stored as -1 (integers) or NaN (centroid) and read back as ``None``.
 BLOCK_DTYPE = np.dtype(
     [

@@ -48,18 +48,16 @@ def select_blocks(
     """Order raw blob records (:data:`~pyxy.RAW_BLOB_DTYPE`), apply the caps, return :class:`Blocks`."""
     raw = np.ascontiguousarray(raw, dtype=RAW_BLOB_DTYPE)
     n = len(raw)
-    capacity = n if max_blocks is None else min(n, max_blocks)
-    rows = np.empty((capacity, _ks.N_BLOCK_FIELDS), np.int64)
+    out = np.empty(n if max_blocks is None else min(n, max_blocks), BLOCK_DTYPE)
     k = _ks.select_blocks(
         raw,
         n,
         -1 if max_blocks is None else max_blocks,
         -1 if max_blocks_per_signature is None else max_blocks_per_signature,
         orientation,
-        rows,
-        rows.view(np.float64),
+        out,
     )
-    return Blocks(rows[:k].view(BLOCK_DTYPE).reshape(k))
+    return Blocks(out[:k])
 
 
 def _check_roi(roi: Any) -> tuple[int, int, int, int] | None:
@@ -73,6 +71,18 @@ def _check_roi(roi: Any) -> tuple[int, int, int, int] | None:
     if w < 1 or h < 1:
         raise ParameterError(f"roi width and height must be >= 1, got {w}x{h}")
     return x, y, w, h
+
+
+class _Scratch:
+    """The kernel's buffers for one region size: blob records out, int64 work, row bytes."""
+
+    __slots__ = ("out", "row_bytes", "shape", "work")
+
+    def __init__(self, rows: int, cols: int, min_run: int, min_area: int) -> None:
+        self.shape = (rows, cols)
+        self.out = np.empty(_kb.output_capacity(rows, cols, min_run, min_area), RAW_BLOB_DTYPE)
+        self.work = np.empty(_kb.work_size(max(cols, 1), min_run), np.int64)
+        self.row_bytes = np.empty(_kb.row_bytes_size(max(cols, 1)), np.uint8)
 
 
 class Pipeline:
@@ -160,9 +170,10 @@ class Pipeline:
             raise ParameterTypeError(f"orientation must be True or False, got {describe(orientation)}")
         self._orientation = bool(orientation)
         self.signatures = signatures
-        # Scratch for the kernel's blob rows, reused between frames of one
-        # shape; a thread that finds it busy allocates its own.
-        self._scratch = np.empty(0, RAW_BLOB_DTYPE)
+        # The kernel's buffers, reused between frames of one shape (so a
+        # frame allocates nothing in the kernel); a thread that finds them
+        # busy allocates its own.
+        self._scratch: _Scratch | None = None
         self._scratch_lock = threading.Lock()
 
     @property
@@ -201,28 +212,32 @@ class Pipeline:
         position); for most uses :meth:`process` is what you want.
         """
         frame = check_frame(frame)
+        region = self._region(frame)
         if self._scratch_lock.acquire(blocking=False):
             try:
-                return self._find(frame, self._scratch_for(frame)).copy()
+                return self._find(frame, region, self._scratch_for(region)).copy()
             finally:
                 self._scratch_lock.release()
-        return self._find(frame, self._new_scratch(frame))
+        return self._find(frame, region, self._new_scratch(region))
 
     def process(self, frame: np.ndarray) -> Blocks:
         """The blocks of one frame, largest first. See the class docstring."""
         frame = check_frame(frame)
+        region = self._region(frame)
         if self._scratch_lock.acquire(blocking=False):
             try:
-                return self._select(self._find(frame, self._scratch_for(frame)))
+                return self._select(self._find(frame, region, self._scratch_for(region)))
             finally:
                 self._scratch_lock.release()
-        return self._select(self._find(frame, self._new_scratch(frame)))
+        return self._select(self._find(frame, region, self._new_scratch(region)))
 
     def _region(self, frame: np.ndarray) -> tuple[int, int, int, int]:
         """``(x0, x1, y0, y1)`` of the pixels to process in ``frame``."""
         rows, cols = frame.shape[0], frame.shape[1]
         if rows > MAX_FRAME_SIDE or cols > MAX_FRAME_SIDE:
-            raise FrameError(f"frame must be at most {MAX_FRAME_SIDE} px on a side (16-bit blob coordinates), got {cols}x{rows}")
+            raise FrameError(
+                f"frame must be at most {MAX_FRAME_SIDE} px on a side (blob coordinates are 16-bit), got {cols}x{rows}"
+            )
         if self._roi is None:
             return 0, cols, 0, rows
         x, y, w, h = self._roi
@@ -230,28 +245,25 @@ class Pipeline:
             raise FrameError(f"roi (x={x}, y={y}, width={w}, height={h}) does not fit in the frame of {cols}x{rows} px")
         return x, x + w, y, y + h
 
-    def _capacity(self, frame: np.ndarray) -> int:
-        x0, x1, y0, y1 = self._region(frame)
-        return _kb.output_capacity(y1 - y0, x1 - x0, self._min_run, self._min_area)
+    def _new_scratch(self, region: tuple[int, int, int, int]) -> _Scratch:
+        x0, x1, y0, y1 = region
+        return _Scratch(y1 - y0, x1 - x0, self._min_run, self._min_area)
 
-    def _new_scratch(self, frame: np.ndarray) -> np.ndarray:
-        return np.empty(self._capacity(frame), RAW_BLOB_DTYPE)
-
-    def _scratch_for(self, frame: np.ndarray) -> np.ndarray:
-        if len(self._scratch) < self._capacity(frame):
-            self._scratch = self._new_scratch(frame)
+    def _scratch_for(self, region: tuple[int, int, int, int]) -> _Scratch:
+        x0, x1, y0, y1 = region
+        if self._scratch is None or self._scratch.shape != (y1 - y0, x1 - x0):
+            self._scratch = self._new_scratch(region)
         return self._scratch
 
-    def _find(self, frame: np.ndarray, scratch: np.ndarray) -> np.ndarray:
-        x0, x1, y0, y1 = self._region(frame)
+    def _find(self, frame: np.ndarray, region: tuple[int, int, int, int], scratch: _Scratch) -> np.ndarray:
+        x0, x1, y0, y1 = region
+        out = scratch.out
         if x1 <= x0 or y1 <= y0:
-            return scratch[:0]
+            return out[:0]
         boxes, bgr, min_run, min_area = self._table.boxes, self._channels == "bgr", self._min_run, self._min_area
-        if _backend.backend() == "native":  # the C kernel: the same rows (threads are a numba feature)
-            n = _backend.native_find_blobs(
-                self._table, self._signatures, frame, min_run, min_area, x0, x1, y0, y1, scratch
-            )
-            return scratch[:n]
+        if _backend.backend() == "native":  # the C kernel: the same records (threads are a numba feature)
+            n = _backend.native_find_blobs(self._table, self._signatures, frame, min_run, min_area, x0, x1, y0, y1, out)
+            return out[:n]
         threads = min(self._threads, y1 - y0, numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
         if threads > 1:
             bands = _kb.band_count(y1 - y0, threads)
@@ -259,12 +271,12 @@ class Pipeline:
             before = numba.get_num_threads()
             numba.set_num_threads(threads)
             try:
-                n = _kb.find_blobs_banded(frame, boxes, bgr, min_run, min_area, x0, x1, y0, y1, bands, threads, scratch)
+                n = _kb.find_blobs_banded(frame, boxes, bgr, min_run, min_area, x0, x1, y0, y1, bands, threads, out)
             finally:
                 numba.set_num_threads(before)
         else:
-            n = _kb.find_blobs(frame, boxes, bgr, min_run, min_area, x0, x1, y0, y1, scratch)
-        return scratch[:n]
+            n = _kb.find_blobs(frame, boxes, bgr, min_run, min_area, x0, x1, y0, y1, out, scratch.work, scratch.row_bytes)
+        return out[:n]
 
     def _select(self, raw: np.ndarray) -> Blocks:
         if self._cc_mode == "only" or (self._cc_mode != "disabled" and self._cc_signatures):

@@ -5,8 +5,7 @@ Data flow::
     raw blob records (RAW_BLOB_DTYPE[n] from blobs.find_blobs)
         --sort by (-area, signature, top, left, first pixel)-->
         --keep the max_per_signature largest of each signature, then max_blocks-->
-        --Pixy field formulas, shape from the second moments--> int64[k, N_BLOCK_FIELDS]
-        rows laid out as BLOCK_DTYPE
+        --Pixy field formulas, shape from the second moments--> BLOCK_DTYPE[k] records
 
 The first pixel's raster position is unique, so the order is total and the
 result a deterministic function of the frame. Sorting is a merge sort of
@@ -20,10 +19,6 @@ import numpy as np
 from numba import njit
 
 
-# Column order of BLOCK_DTYPE (pyxy.blocks); cx, cy and the shape figures are float64 bit patterns.
-B_SIGNATURE, B_X, B_Y, B_WIDTH, B_HEIGHT, B_ANGLE, B_AREA, B_CX, B_CY, B_INDEX, B_AGE = range(11)
-B_MAJOR, B_MINOR, B_DENSITY, B_ELONGATION = range(11, 15)
-N_BLOCK_FIELDS = 15
 #: Signatures above this are colour codes (octal numbers of two or more digits).
 MAX_PLAIN_SIGNATURE = 7
 
@@ -89,7 +84,7 @@ def _sort(raw, n):
 
 
 @njit(cache=True, nogil=True)
-def select_blocks(raw, n, max_blocks, max_per_signature, orientation, out, out_f):
+def select_blocks(raw, n, max_blocks, max_per_signature, orientation, out):
     """Order ``raw[:n]``, apply the caps and write block rows; return how many.
 
     Shape figures come from the blob's central second moments ``mu20, mu02,
@@ -108,8 +103,7 @@ def select_blocks(raw, n, max_blocks, max_per_signature, orientation, out, out_f
     n : number of valid rows
     max_blocks, max_per_signature : caps, -1 for none
     orientation : bool
-    out : int64[>= min(n, max_blocks), N_BLOCK_FIELDS]
-    out_f : the same memory as ``out`` viewed as float64 (for cx, cy and the shape)
+    out : BLOCK_DTYPE[>= min(n, max_blocks)] (``pyxy.blocks``)
     """
     order = _sort(raw, n)
     limit = n if max_blocks < 0 else min(n, max_blocks)
@@ -133,11 +127,12 @@ def select_blocks(raw, n, max_blocks, max_per_signature, orientation, out, out_f
         width = np.int64(blob.right) - left + 1
         height = np.int64(blob.bottom) - top + 1
         area = np.int64(blob.area)
-        out[k, B_SIGNATURE] = sig
-        out[k, B_X] = left + width // 2
-        out[k, B_Y] = top + height // 2
-        out[k, B_WIDTH] = width
-        out[k, B_HEIGHT] = height
+        block = out[k]
+        block.signature = sig
+        block.x = left + width // 2
+        block.y = top + height // 2
+        block.width = width
+        block.height = height
         cx = blob.sum_x / area
         cy = blob.sum_y / area
         mu20 = max(blob.sum_xx / area - cx * cx, 0.0)
@@ -148,21 +143,20 @@ def select_blocks(raw, n, max_blocks, max_per_signature, orientation, out, out_f
         mean = (mu20 + mu02) / 2
         major = 4.0 * np.sqrt(mean + spread)
         minor = 4.0 * np.sqrt(max(mean - spread, 0.0))
-        out[k, B_ANGLE] = blob.angle
+        block.angle = blob.angle
         if orientation and sig <= MAX_PLAIN_SIGNATURE:
             # Image y points down, so the counter-clockwise angle is the negated one.
             degrees = -np.degrees(0.5 * np.arctan2(2.0 * mu11, mu20 - mu02))
-            out[k, B_ANGLE] = np.int64(np.floor(degrees + 0.5))
-            if out[k, B_ANGLE] == -90:
-                out[k, B_ANGLE] = 90
-        out[k, B_AREA] = area
-        out_f[k, B_CX] = cx
-        out_f[k, B_CY] = cy
-        out[k, B_INDEX] = -1
-        out[k, B_AGE] = -1
-        out_f[k, B_MAJOR] = major
-        out_f[k, B_MINOR] = minor
-        out_f[k, B_DENSITY] = area / (width * height)
-        out_f[k, B_ELONGATION] = 1.0 - minor / major if major > 0 else 0.0
+            angle = np.int64(np.floor(degrees + 0.5))
+            block.angle = 90 if angle == -90 else angle
+        block.area = area
+        block.cx = cx
+        block.cy = cy
+        block.index = -1
+        block.age = -1
+        block.major = major
+        block.minor = minor
+        block.density = area / (width * height)
+        block.elongation = 1.0 - minor / major if major > 0 else 0.0
         k += 1
     return k
