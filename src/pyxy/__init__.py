@@ -12,6 +12,7 @@ See the README for the pipeline's exact semantics and measured speed.
 
 from pyxy import sample
 from pyxy._backend import backend
+from pyxy._kernels.blobs import RAW_BLOB_DTYPE
 from pyxy.blocks import Block, Blocks
 from pyxy.color import class_tables, classify, hsv_full
 from pyxy.colorcodes import COLOR_CODE_MODES, octal_code
@@ -40,6 +41,7 @@ __version__ = "0.1.0"
 __all__ = [
     "COLOR_CODE_MODES",
     "MAX_SIGNATURES",
+    "RAW_BLOB_DTYPE",
     "Block",
     "Blocks",
     "DeviceError",

@@ -275,7 +275,9 @@ class Pipeline:
             finally:
                 numba.set_num_threads(before)
         else:
-            n = _kb.find_blobs(frame, boxes, bgr, min_run, min_area, x0, x1, y0, y1, out, scratch.work, scratch.row_bytes)
+            n = _kb.find_blobs(
+                frame, boxes, bgr, min_run, min_area, x0, x1, y0, y1, out, scratch.work, scratch.row_bytes
+            )
         return out[:n]
 
     def _select(self, raw: np.ndarray) -> Blocks:

@@ -35,7 +35,7 @@ measured in the same process):
 
 | method | tables | back to back | note |
 | --- | ---: | ---: | --- |
-| flat table over all 2**24 colours (the previous default) | 16 MB | 123-215 µs | cache misses on colourful photographs |
+| flat table over all 2**24 colours (previous default) | 16 MB | 123-215 µs | misses on colourful photos |
 | these row loops | 49 B | 130-140 µs, then 75-110 µs after the loop fixes below | no miss possible |
 | the same arithmetic per pixel, branchy | 2 KB | 650-750 µs | not vectorised |
 | exact HSV with S_DIV/H_DIV looked up per pixel | 2 KB | 113-136 µs for the S/H loop alone | scalar gathers |
@@ -233,9 +233,7 @@ def _row_hue_saturation(v_in, d_in, t_in, n, h_out, s_out):
 def _row_box(h_in, s_in, v_in, n, slot, h_lo, h_span, s_lo, s_span, v_lo, v_span, out):
     """``out[x] = slot`` where pixel x lies in the box, else unchanged."""
     for x in range(n):
-        inside = (
-            (_U8(h_in[x] - h_lo) <= h_span) & (_U8(s_in[x] - s_lo) <= s_span) & (_U8(v_in[x] - v_lo) <= v_span)
-        )
+        inside = (_U8(h_in[x] - h_lo) <= h_span) & (_U8(s_in[x] - s_lo) <= s_span) & (_U8(v_in[x] - v_lo) <= v_span)
         cur = out[x]
         out[x] = slot if inside else cur
 
@@ -270,7 +268,9 @@ def classify_row(pixels, n, bgr, boxes, row_bytes, stride, out):
     _row_hue_saturation(v, d, hue_numerator, n, h, s)
     _row_clear(out, n)
     for k in range(boxes.shape[0] - 1, -1, -1):
-        _row_box(h, s, v, n, boxes[k, 0], boxes[k, 1], boxes[k, 2], boxes[k, 3], boxes[k, 4], boxes[k, 5], boxes[k, 6], out)
+        _row_box(
+            h, s, v, n, boxes[k, 0], boxes[k, 1], boxes[k, 2], boxes[k, 3], boxes[k, 4], boxes[k, 5], boxes[k, 6], out
+        )
 
 
 @njit(cache=True, nogil=True)

@@ -17,7 +17,6 @@ import numpy as np
 from numba import njit
 
 
-
 @njit(cache=True, nogil=True)
 def hsv_full_pixel(c0, c1, c2, bgr, sdiv, hdiv):  # pragma: no cover - inlined by numba
     """Exact OpenCV 8-bit ``HSV_FULL`` of one pixel given in memory order."""

@@ -18,7 +18,6 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-
 #: Signatures above this are colour codes (octal numbers of two or more digits).
 MAX_PLAIN_SIGNATURE = 7
 

@@ -1,0 +1,131 @@
+"""The fused kernel's row stages (pyxy._kernels.blobs) against plain-loop oracles.
+
+The whole classification is checked against ``cv2.cvtColor`` for all 2**24
+colours in ``test_color.py``; here are the pieces that test cannot see on
+its own: the division-free reciprocals on every machine, the boundary
+finder, the scratch reused between frames, and the record layout.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+import pyxy
+from conftest import ASTRONAUT, DATA, load_rgb
+from pyxy._kernels import blobs as kb
+from pyxy.color import H_DIV, S_DIV
+
+
+def test_one_float32_division_gives_both_opencv_division_tables() -> None:
+    # The kernel's S_DIV[v] and H_DIV[d] from q = 1 / (v * d), in IEEE float32
+    # (correctly rounded everywhere), for every pair with 0 <= d <= v <= 255.
+    v, d = np.meshgrid(np.arange(256), np.arange(256), indexing="ij")
+    valid = d <= v
+    fv = np.maximum(v, 1).astype(np.float32)
+    fd = np.maximum(d, 1).astype(np.float32)
+    q = np.float32(1.0) / (fv * fd)
+    s_div = (np.float32(1044480.0) * (q * fd) + np.float32(0.5)).astype(np.int32)
+    h_div = (np.float32(1048576.0 / 6.0) * (q * fv) + np.float32(0.5)).astype(np.int32)
+    assert np.array_equal(s_div[valid & (v > 0)], S_DIV[v[valid & (v > 0)]])
+    assert np.array_equal(h_div[valid & (d > 0)], H_DIV[d[valid & (d > 0)]])
+    assert valid.sum() == 32896
+
+
+def test_row_hue_saturation_matches_the_integer_formula() -> None:
+    # Every (v, d) pair, with the hue numerator at both ends of each sector.
+    v, d = np.meshgrid(np.arange(256), np.arange(256), indexing="ij")
+    keep = d <= v
+    v, d = v[keep].astype(np.uint8), d[keep].astype(np.uint8)
+    for offset in (-1, 0, 1, 1.5, 3, 5):
+        num = np.round(offset * d.astype(np.float64)).astype(np.int16)
+        n = len(v)
+        h, s = np.empty(n, np.uint8), np.empty(n, np.uint8)
+        kb._row_hue_saturation(v, d, num, n, h, s)
+        di = d.astype(np.int64)
+        s_ref = (di * S_DIV[v] + 2048) >> 12
+        h_ref = ((num.astype(np.int64) * H_DIV[d] + 2048) >> 12) & 255
+        assert np.array_equal(s, s_ref.astype(np.uint8))
+        assert np.array_equal(h, h_ref.astype(np.uint8))
+
+
+def naive_segments(classes: list[int]) -> list[tuple[int, int]]:
+    out: list[tuple[int, int]] = []
+    for x, c in enumerate(classes):
+        if not out or out[-1][1] != c:
+            out.append((x, c))
+    return out
+
+
+@given(
+    classes=st.lists(st.integers(0, 7), min_size=1, max_size=70),
+    runs=st.booleans(),
+    x0=st.integers(0, 9),
+)
+def test_row_segments_equal_a_byte_loop(classes: list[int], runs: bool, x0: int) -> None:
+    if runs:  # long stretches, as in photographs, so whole words are skipped
+        classes = [c for c in classes for _ in range(9)]
+    n = len(classes)
+    buf = np.full(kb.row_stride(n), 255, np.uint8)
+    buf[:n] = classes
+    seg_start = np.full(n + 2, -9, np.int64)
+    seg_sig = np.full(n + 2, -9, np.int64)
+    count = kb._row_segments(buf, buf.view(np.uint64), n, x0, seg_start, seg_sig)
+    expected = naive_segments(classes)
+    assert count == len(expected)
+    assert [(int(a) - x0, int(b)) for a, b in zip(seg_start[:count], seg_sig[:count], strict=True)] == expected
+    assert seg_start[count] == x0 + n
+
+
+def test_row_segments_see_a_boundary_in_every_byte_of_a_word() -> None:
+    for width in (1, 7, 8, 9, 16, 17, 63, 64, 65):
+        for at in range(width):
+            classes = [0] * width
+            classes[at:] = [3] * (width - at)
+            buf = np.zeros(kb.row_stride(width), np.uint8)
+            buf[:width] = classes
+            starts, sigs = np.empty(width + 2, np.int64), np.empty(width + 2, np.int64)
+            count = kb._row_segments(buf, buf.view(np.uint64), width, 0, starts, sigs)
+            assert [(int(a), int(b)) for a, b in zip(starts[:count], sigs[:count], strict=True)] == naive_segments(
+                classes
+            ), (width, at)
+
+
+@pytest.mark.usefixtures("backend")
+def test_reused_scratch_gives_what_a_fresh_pipeline_gives() -> None:
+    # One Pipeline keeps its kernel buffers between frames: nothing of one
+    # frame may leak into the next.
+    sigs = pyxy.sample.astronaut_signatures()
+    photo = load_rgb(ASTRONAUT, 320)
+    rocket = load_rgb(DATA / "rocket.jpg", 320)[: photo.shape[0]]
+    blank = np.zeros_like(photo)
+    used = pyxy.Pipeline(sigs, max_blocks=None)
+    for frame in (photo, rocket, blank, photo[::-1].copy(), photo, blank, rocket):
+        expected = pyxy.Pipeline(sigs, max_blocks=None).process(frame)
+        assert used.process(frame) == expected
+
+
+def test_raw_blob_record_layout() -> None:
+    dt = kb.RAW_BLOB_DTYPE
+    assert dt.itemsize == 64
+    offsets = {name: dt.fields[name][1] for name in dt.names}
+    assert offsets == {
+        "sum_x": 0, "sum_y": 8, "sum_xx": 16, "sum_yy": 24, "sum_xy": 32, "area": 40, "first": 44,
+        "left": 48, "top": 50, "right": 52, "bottom": 54, "signature": 56, "angle": 58,
+    }  # fmt: skip
+    assert pyxy.RAW_BLOB_DTYPE is dt
+
+
+def test_frames_wider_than_the_records_allow_are_refused() -> None:
+    pipeline = pyxy.Pipeline(pyxy.sample.astronaut_signatures())
+    wide = np.lib.stride_tricks.as_strided(np.zeros(3, np.uint8), (1, kb.MAX_FRAME_SIDE + 1, 3), (0, 0, 1))
+    with pytest.raises(pyxy.FrameError, match="65535 px on a side"):
+        pipeline.process(wide)
+
+
+def test_classification_tables_are_the_boxes() -> None:
+    pipeline = pyxy.Pipeline(pyxy.sample.astronaut_signatures())
+    assert pipeline.table_nbytes == 3 * 7
+    assert pyxy.Pipeline(pyxy.SignatureSet()).table_nbytes == 0
