@@ -51,46 +51,53 @@ def test_row_hue_saturation_matches_the_integer_formula() -> None:
         assert np.array_equal(h, h_ref.astype(np.uint8))
 
 
-def naive_segments(classes: list[int]) -> list[tuple[int, int]]:
-    out: list[tuple[int, int]] = []
+def naive_runs(classes: list[int], min_run: int) -> list[tuple[int, int, int]]:
+    """(first, last, class) of each maximal stretch of one non-zero class at least min_run long."""
+    runs: list[list[int]] = []
     for x, c in enumerate(classes):
-        if not out or out[-1][1] != c:
-            out.append((x, c))
-    return out
+        if runs and runs[-1][2] == c:
+            runs[-1][1] = x
+        else:
+            runs.append([x, x, c])
+    return [(a, b, c) for a, b, c in runs if c != 0 and b - a + 1 >= min_run]
+
+
+def row_runs(classes: list[int], min_run: int, x0: int = 0) -> list[tuple[int, int, int]]:
+    n = len(classes)
+    buf = np.full(kb.row_stride(n), 255, np.uint8)
+    buf[:n] = classes
+    room = n // min_run + 2
+    starts, ends, sigs = (np.full(room, -9, np.int64) for _ in range(3))
+    count = kb._row_runs(buf, buf.view(np.uint64), n, x0, min_run, starts, ends, sigs)
+    return [
+        (int(a) - x0, int(b) - x0, int(c)) for a, b, c in zip(starts[:count], ends[:count], sigs[:count], strict=True)
+    ]
 
 
 @given(
     classes=st.lists(st.integers(0, 7), min_size=1, max_size=70),
-    runs=st.booleans(),
+    stretch=st.integers(1, 9),
+    min_run=st.integers(1, 4),
     x0=st.integers(0, 9),
 )
-def test_row_segments_equal_a_byte_loop(classes: list[int], runs: bool, x0: int) -> None:
-    if runs:  # long stretches, as in photographs, so whole words are skipped
-        classes = [c for c in classes for _ in range(9)]
-    n = len(classes)
-    buf = np.full(kb.row_stride(n), 255, np.uint8)
-    buf[:n] = classes
-    seg_start = np.full(n + 2, -9, np.int64)
-    seg_sig = np.full(n + 2, -9, np.int64)
-    count = kb._row_segments(buf, buf.view(np.uint64), n, x0, seg_start, seg_sig)
-    expected = naive_segments(classes)
-    assert count == len(expected)
-    assert [(int(a) - x0, int(b)) for a, b in zip(seg_start[:count], seg_sig[:count], strict=True)] == expected
-    assert seg_start[count] == x0 + n
+def test_row_runs_equal_a_byte_loop(classes: list[int], stretch: int, min_run: int, x0: int) -> None:
+    classes = [c for c in classes for _ in range(stretch)]  # long stretches skip whole words
+    assert row_runs(classes, min_run, x0) == naive_runs(classes, min_run)
 
 
-def test_row_segments_see_a_boundary_in_every_byte_of_a_word() -> None:
+def test_row_runs_see_a_boundary_in_every_byte_of_a_word() -> None:
     for width in (1, 7, 8, 9, 16, 17, 63, 64, 65):
         for at in range(width):
-            classes = [0] * width
-            classes[at:] = [3] * (width - at)
-            buf = np.zeros(kb.row_stride(width), np.uint8)
-            buf[:width] = classes
-            starts, sigs = np.empty(width + 2, np.int64), np.empty(width + 2, np.int64)
-            count = kb._row_segments(buf, buf.view(np.uint64), width, 0, starts, sigs)
-            assert [(int(a), int(b)) for a, b in zip(starts[:count], sigs[:count], strict=True)] == naive_segments(
-                classes
-            ), (width, at)
+            for before, after in ((0, 3), (5, 0), (2, 6)):
+                classes = [before] * at + [after] * (width - at)
+                for min_run in (1, 2, 8):
+                    assert row_runs(classes, min_run) == naive_runs(classes, min_run), (width, at, min_run)
+
+
+def test_row_runs_of_a_checkerboard_row_fill_every_entry() -> None:
+    classes = [1, 2] * 20 + [1]
+    assert row_runs(classes, 1) == [(x, x, classes[x]) for x in range(41)]
+    assert row_runs(classes, 2) == []
 
 
 @pytest.mark.usefixtures("backend")

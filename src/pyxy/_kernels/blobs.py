@@ -50,8 +50,10 @@ int32/int16 casts after each operation (numba widens integer arithmetic to
 int64, which halves the lanes).
 
 **Runs.** The class row is read 8 pixels at a time as a uint64; a word
-equal to 8 copies of the current signature holds no boundary and is
-skipped (a 320-pixel row of a photograph has about 14 boundaries).
+whose pixels all continue the one before holds no boundary and costs one
+test (a 320-pixel row of a photograph has about 14 boundaries); the
+boundaries in the other words are found with bit arithmetic, and a run is
+kept or dropped (signature 0, shorter than ``min_run``) without a branch.
 
 **Assembly.** Each blob lives in a *slot* of a small pool while it is open.
 A run that touches no run of the previous row opens a slot; a run that
@@ -141,7 +143,7 @@ def work_size(cols, min_run):
     (``find_band``'s, plus two words for its edge counts)."""
     max_runs = cols // min_run + 1
     pool = 3 * max_runs + 2
-    return 2 + 2 * (cols + 2) + 8 * max_runs + 2 + pool * (6 + _N_STATS)
+    return 2 + 8 * (max_runs + 1) + 2 + pool * (6 + _N_STATS)
 
 
 BANDS_PER_THREAD = 3
@@ -285,23 +287,31 @@ def classify_frame(frame, boxes, bgr, out):
 
 
 @njit(cache=True, nogil=True)
-def _row_segments(classes, words, n, x0, seg_start, seg_sig):
-    """Maximal stretches of one class in ``classes[:n]``: starts (plus x0) and classes; returns how many.
+def _row_runs(classes, words, n, x0, min_run, starts, ends, sigs):
+    """The kept runs of ``classes[:n]``: maximal stretches of one non-zero class, at least ``min_run`` long.
+
+    Writes each run's first and last column (plus ``x0``) and its class to
+    ``starts``, ``ends``, ``sigs`` (each with room for ``n // min_run + 2``
+    entries: one more than can be kept) and returns how many.
 
     ``words`` is ``classes`` viewed as uint64 (its length a multiple of 8
     bytes, at least ``n + 1``); the bytes past ``n`` are overwritten. A word
     XOR-ed with itself shifted by one pixel is zero where its 8 pixels
     continue the previous one's class, so most words cost one test; in the
     others each boundary is found with bit arithmetic rather than a branch
-    per pixel (measured 4x faster on photographs than a byte loop behind
-    the same word test). ``seg_start[count]`` is set to ``x0 + n``.
+    per pixel (4x faster on photographs than a byte loop behind the same
+    word test). At each boundary the stretch that ends there is written
+    whatever it is, and the count advances only when it is kept, so keeping
+    or dropping costs no branch either.
     """
     last = classes[n - 1]
     n_words = (n + 7) >> 3
     for x in range(n, n_words << 3):
         classes[x] = last
-    n_seg = 0
-    carry = np.uint64(0xFF)  # the pixel before the row: no class is 255, so pixel 0 starts a segment
+    count = 0
+    run_start = np.int64(0)
+    run_sig = np.int64(classes[0])
+    carry = np.uint64(classes[0])  # pixel 0 continues "itself": the first boundary is inside the row
     low7 = np.uint64(0x7F7F7F7F7F7F7F7F)
     high = np.uint64(0x8080808080808080)
     for i in range(n_words):
@@ -316,12 +326,19 @@ def _row_segments(classes, words, n, x0, seg_start, seg_sig):
             lowest = flags & (~flags + np.uint64(1))
             # lowest = 0x80 << 8k; (1 << 8k) * 0x0001020304050607 has k in its top byte.
             k = np.int64(((lowest >> np.uint64(7)) * np.uint64(0x0001020304050607)) >> np.uint64(56))
-            seg_start[n_seg] = x0 + (i << 3) + k
-            seg_sig[n_seg] = np.int64((w >> np.uint64(8 * k)) & np.uint64(0xFF))
-            n_seg += 1
+            x = (i << 3) + k
+            starts[count] = x0 + run_start
+            ends[count] = x0 + x - 1
+            sigs[count] = run_sig
+            count += (run_sig != 0) & (x - run_start >= min_run)
+            run_start = x
+            run_sig = np.int64((w >> np.uint64(8 * k)) & np.uint64(0xFF))
             flags ^= lowest
-    seg_start[n_seg] = x0 + n
-    return n_seg
+    starts[count] = x0 + run_start
+    ends[count] = x0 + n - 1
+    sigs[count] = run_sig
+    count += (run_sig != 0) & (n - run_start >= min_run)
+    return count
 
 
 # --------------------------------------------------------------------------- assembly
@@ -429,15 +446,14 @@ def find_band(
     pool = 3 * max_runs + 2
     # The scratch, carved in the order work_size counts it. Runs of the
     # previous and current row: row parity p uses entries
-    # p * max_runs ... p * max_runs + n_runs[p] - 1.
-    seg_start = work[0 : width + 2]
-    seg_sig = work[width + 2 : 2 * width + 4]
-    at = 2 * width + 4
-    r_start = work[at : at + 2 * max_runs]
-    r_end = work[at + 2 * max_runs : at + 4 * max_runs]
-    r_sig = work[at + 4 * max_runs : at + 6 * max_runs]
-    r_slot = work[at + 6 * max_runs : at + 8 * max_runs]
-    at += 8 * max_runs
+    # p * run_room ... p * run_room + n_runs[p] - 1 (one spare entry each,
+    # which _row_runs may write past the last kept run).
+    run_room = max_runs + 1
+    r_start = work[0 : 2 * run_room]
+    r_end = work[2 * run_room : 4 * run_room]
+    r_sig = work[4 * run_room : 6 * run_room]
+    r_slot = work[6 * run_room : 8 * run_room]
+    at = 8 * run_room
     n_runs = work[at : at + 2]
     at += 2
     parent = work[at : at + pool]
@@ -462,22 +478,23 @@ def find_band(
     for y in range(y0, y1 + 1):
         cur = (y - y0) & 1
         prev = cur ^ 1
-        curo = cur * max_runs
-        prevo = prev * max_runs
+        curo = cur * run_room
+        prevo = prev * run_room
         n_prev = n_runs[prev] if y > y0 else 0
         n_cur = 0
         n_merged = 0
         if y < y1:
             first = (y * cols + x0) * 3
             classify_row(flat[first : first + 3 * width], width, bgr, boxes, row_bytes, stride, classes)
-            n_seg = _row_segments(classes, words, width, x0, seg_start, seg_sig)
+            n_cur = _row_runs(
+                classes, words, width, x0, min_run, r_start[curo : curo + run_room], r_end[curo : curo + run_room],
+                r_sig[curo : curo + run_room],
+            )  # fmt: skip
             j = 0
-            for g in range(n_seg):
-                sig = seg_sig[g]
-                start = seg_start[g]
-                end = seg_start[g + 1] - 1
-                if sig == 0 or end - start + 1 < min_run:
-                    continue
+            for g in range(n_cur):
+                sig = r_sig[curo + g]
+                start = r_start[curo + g]
+                end = r_end[curo + g]
                 # Join every blob of the previous row this run touches.
                 while j < n_prev and r_end[prevo + j] < start:
                     j += 1
@@ -524,11 +541,7 @@ def find_band(
                 stats[label, _SUM_XX] += sum_xx
                 stats[label, _SUM_YY] += y * y * n
                 stats[label, _SUM_XY] += y * sum_x
-                r_start[curo + n_cur] = start
-                r_end[curo + n_cur] = end
-                r_sig[curo + n_cur] = sig
-                r_slot[curo + n_cur] = label
-                n_cur += 1
+                r_slot[curo + g] = label
         # End of row: point this row's runs at their roots, mark those blobs continued.
         for i in range(n_cur):
             root = _find(parent, r_slot[curo + i])
