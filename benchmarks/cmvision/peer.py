@@ -2,7 +2,7 @@
 
 Data flow::
 
-    build()                      cc -O3 -shared -fPIC cmvision.c -> a temp dir
+    build()                      cc -O3 -shared -fPIC cmvision.c in a temp dir
                                  -> ctypes.CDLL (None when no C compiler)
     CMVision(lib, tables)        three 256-entry uint32 class tables
     .prepare(hsv)                the buffers for one frame shape, preallocated:
@@ -51,14 +51,16 @@ def compiler() -> str | None:
 def build(directory: str | os.PathLike[str] | None = None) -> tuple[ctypes.CDLL | None, str]:
     """Compile cmvision.c; returns ``(library, command)`` or ``(None, why not)``.
 
-    The library goes to ``directory`` (default: a new temp dir, left for the
-    process's lifetime because the loaded library lives in it).
+    The library goes to ``directory``; by default to a temp dir that is
+    removed once the library is loaded (a loaded library outlives its file).
     """
+    if directory is None:
+        with tempfile.TemporaryDirectory(prefix="pyxy-cmvision-") as tmp:
+            return build(tmp)
     cc = compiler()
     if cc is None:
         return None, "no C compiler found (tried $CC, cc, gcc, clang)"
-    out_dir = Path(directory) if directory is not None else Path(tempfile.mkdtemp(prefix="pyxy-cmvision-"))
-    lib_path = out_dir / "libcmvision.so"
+    lib_path = Path(directory) / "libcmvision.so"
     cmd = [cc, *CFLAGS, "-o", str(lib_path), str(SOURCE)]
     proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if proc.returncode != 0:
