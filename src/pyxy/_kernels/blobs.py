@@ -246,8 +246,21 @@ def _row_clear(out, n):
         out[x] = 0
 
 
-@njit(cache=True, nogil=True)
-def classify_row(pixels, n, bgr, boxes, row_bytes, stride, out):
+@njit(cache=True, nogil=True, inline="always")
+def _row_views(row_bytes, stride):
+    """The row buffers in ``row_bytes`` (uint8[>= 7 stride]): V, D, H, S, the classes, the int16 hue numerator."""
+    return (
+        row_bytes[0:stride],
+        row_bytes[stride : 2 * stride],
+        row_bytes[2 * stride : 3 * stride],
+        row_bytes[3 * stride : 4 * stride],
+        row_bytes[4 * stride : 5 * stride],
+        row_bytes[5 * stride : 7 * stride].view(np.int16),
+    )
+
+
+@njit(cache=True, nogil=True, inline="always")
+def classify_row(pixels, n, bgr, boxes, v, d, h, s, hue_numerator, out):
     """Signatures 0..7 of ``n`` packed pixels into ``out[:n]``.
 
     Parameters
@@ -256,16 +269,13 @@ def classify_row(pixels, n, bgr, boxes, row_bytes, stride, out):
     n : int, pixels
     bgr : bool, channel order (else RGB)
     boxes : uint8[k, 7], ``pyxy.color.signature_boxes`` (slot order)
-    row_bytes : uint8[>= 7 stride], scratch: V, D, H, S in its first four
-        strides, the int16 hue numerator in the sixth and seventh
-    stride : int >= n, a multiple of 8 (:func:`row_stride`)
+    v, d, h, s : uint8[>= n], scratch (from :func:`_row_views`)
+    hue_numerator : int16[>= n], scratch
     out : uint8[>= n]
+
+    Inlined into its callers, which carve the buffers once per frame (a
+    call per row that carved them cost 20-30 % of the classification).
     """
-    v = row_bytes[0:stride]
-    d = row_bytes[stride : 2 * stride]
-    h = row_bytes[2 * stride : 3 * stride]
-    s = row_bytes[3 * stride : 4 * stride]
-    hue_numerator = row_bytes[5 * stride : 7 * stride].view(np.int16)
     _row_levels(pixels, bgr, n, v, d, hue_numerator)
     _row_hue_saturation(v, d, hue_numerator, n, h, s)
     _row_clear(out, n)
@@ -280,13 +290,13 @@ def classify_frame(frame, boxes, bgr, out):
     """Fill ``out`` (H x W uint8) with each pixel's signature 0..7; ``frame`` is C-contiguous H x W x 3."""
     rows, cols = frame.shape[0], frame.shape[1]
     stride = row_stride(cols)
-    row_bytes = np.empty(row_bytes_size(cols), np.uint8)
+    v, d, h, s, _, numerator = _row_views(np.empty(row_bytes_size(cols), np.uint8), stride)
     flat = frame.reshape(rows * cols * 3)
     for y in range(rows):
-        classify_row(flat[y * cols * 3 : (y + 1) * cols * 3], cols, bgr, boxes, row_bytes, stride, out[y])
+        classify_row(flat[y * cols * 3 : (y + 1) * cols * 3], cols, bgr, boxes, v, d, h, s, numerator, out[y])
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _row_runs(classes, words, n, x0, min_run, starts, ends, sigs):
     """The kept runs of ``classes[:n]``: maximal stretches of one non-zero class, at least ``min_run`` long.
 
@@ -440,7 +450,7 @@ def find_band(
     width = x1 - x0
     flat = frame.reshape(frame.shape[0] * cols * 3)
     stride = row_stride(width)
-    classes = row_bytes[4 * stride : 5 * stride]
+    v, d, h, s, classes, numerator = _row_views(row_bytes, stride)
     words = classes.view(np.uint64)
     max_runs = width // min_run + 1
     pool = 3 * max_runs + 2
@@ -485,7 +495,7 @@ def find_band(
         n_merged = 0
         if y < y1:
             first = (y * cols + x0) * 3
-            classify_row(flat[first : first + 3 * width], width, bgr, boxes, row_bytes, stride, classes)
+            classify_row(flat[first : first + 3 * width], width, bgr, boxes, v, d, h, s, numerator, classes)
             n_cur = _row_runs(
                 classes, words, width, x0, min_run, r_start[curo : curo + run_room], r_end[curo : curo + run_room],
                 r_sig[curo : curo + run_room],
