@@ -34,21 +34,23 @@ def test_one_float32_division_gives_both_opencv_division_tables() -> None:
     assert valid.sum() == 32896
 
 
-def test_row_hue_saturation_matches_the_integer_formula() -> None:
-    # Every (v, d) pair, with the hue numerator at both ends of each sector.
-    v, d = np.meshgrid(np.arange(256), np.arange(256), indexing="ij")
-    keep = d <= v
-    v, d = v[keep].astype(np.uint8), d[keep].astype(np.uint8)
-    for offset in (-1, 0, 1, 1.5, 3, 5):
-        num = np.round(offset * d.astype(np.float64)).astype(np.int16)
-        n = len(v)
-        h, s = np.empty(n, np.uint8), np.empty(n, np.uint8)
-        kb._row_hue_saturation(v, d, num, n, h, s)
-        di = d.astype(np.int64)
-        s_ref = (di * S_DIV[v] + 2048) >> 12
-        h_ref = ((num.astype(np.int64) * H_DIV[d] + 2048) >> 12) & 255
-        assert np.array_equal(s, s_ref.astype(np.uint8))
-        assert np.array_equal(h, h_ref.astype(np.uint8))
+@pytest.mark.parametrize("bgr", [False, True])
+def test_row_hsv_equals_the_reference_loop(bgr: bool) -> None:
+    # The vectorised row loop against the plain per-pixel form (pyxy.hsv_full),
+    # on every (max, min) pair with the third channel at both ends and between.
+    hi, lo = np.meshgrid(np.arange(256), np.arange(256), indexing="ij")
+    keep = lo <= hi
+    hi, lo = hi[keep], lo[keep]
+    pixels = []
+    for mid in (lo, hi, (lo + hi) // 2):
+        for order in ((hi, mid, lo), (lo, hi, mid), (mid, lo, hi), (hi, lo, mid)):
+            pixels.append(np.stack(order, axis=1))
+    frame = np.ascontiguousarray(np.concatenate(pixels).astype(np.uint8)[None])
+    n = frame.shape[1]
+    h, s, v = (np.empty(n, np.uint8) for _ in range(3))
+    kb._row_hsv(frame.reshape(-1), bgr, n, h, s, v)
+    expected = pyxy.hsv_full(frame, channels="bgr" if bgr else "rgb")[0]
+    assert np.array_equal(np.stack([h, s, v], axis=1), expected)
 
 
 def naive_runs(classes: list[int], min_run: int) -> list[tuple[int, int, int]]:

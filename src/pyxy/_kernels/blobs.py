@@ -2,8 +2,8 @@
 
 Data flow, per row (no full-frame mask or label image exists)::
 
-    row of pixels --_row_levels--> V = max, D = max - min, T = hue numerator
-        --_row_hue_saturation--> H, S (exact OpenCV HSV_FULL levels)
+    row of pixels --_row_hsv--> H, S, V (exact OpenCV HSV_FULL levels: max,
+        max - min and the hue numerator, then one division)
         --_row_box, once per signature box, highest slot first--> C: each
         pixel's signature 0..7 (a row buffer, in cache)
     C --_row_segments, 8 pixels per step where nothing changes--> segments
@@ -133,8 +133,8 @@ def row_stride(cols):
 @njit(cache=True, nogil=True)
 def row_bytes_size(cols):
     """Length of the ``row_bytes`` scratch (uint8) of :func:`find_band` for ``cols`` pixels a row:
-    V, D, H, S, the classes and the int16 hue numerator."""
-    return 7 * row_stride(cols)
+    H, S, V and the classes."""
+    return 4 * row_stride(cols)
 
 
 @njit(cache=True, nogil=True)
@@ -192,9 +192,24 @@ def _levels(r, g, b):  # pragma: no cover - inlined by numba
     return v, d, num
 
 
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _hue_saturation(v, d, num):  # pragma: no cover - inlined by numba
+    """Exact HSV_FULL ``(h, s)`` from ``_levels`` (see the module docstring)."""
+    vi = _I32(v)
+    di = _I32(d)
+    fv = _F32(max(vi, _I32(1)))
+    fd = _F32(max(di, _I32(1)))
+    q = _F32(1.0) / (fv * fd)
+    s_div = _I32(_F32(1044480.0) * (q * fd) + _F32(0.5))
+    h_div = _I32(_F32(1048576.0 / 6.0) * (q * fv) + _F32(0.5))
+    s = _I32(_I32(_I32(di * s_div) + _I32(2048)) >> _I32(12))
+    h = _I32(_I32(_I32(_I32(_I32(num) * h_div) + _I32(2048)) >> _I32(12)) & _I32(255))
+    return _U8(h), _U8(s)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
-def _row_levels(pixels, bgr, n, v_out, d_out, t_out):
-    """Fill ``v_out``, ``d_out`` (uint8) and ``t_out`` (int16) for ``n`` packed pixels (``uint8[3 n]``).
+def _row_hsv(pixels, bgr, n, h_out, s_out, v_out):
+    """Exact HSV_FULL levels of ``n`` packed pixels (``uint8[3 n]``) into ``h_out``, ``s_out``, ``v_out``.
 
     Two loops rather than a channel index, so each is a constant-stride
     load that LLVM vectorises.
@@ -202,33 +217,17 @@ def _row_levels(pixels, bgr, n, v_out, d_out, t_out):
     if bgr:
         for x in range(n):
             v, d, num = _levels(pixels[3 * x + 2], pixels[3 * x + 1], pixels[3 * x])
+            h, s = _hue_saturation(v, d, num)
+            h_out[x] = h
+            s_out[x] = s
             v_out[x] = v
-            d_out[x] = d
-            t_out[x] = num
     else:
         for x in range(n):
             v, d, num = _levels(pixels[3 * x], pixels[3 * x + 1], pixels[3 * x + 2])
+            h, s = _hue_saturation(v, d, num)
+            h_out[x] = h
+            s_out[x] = s
             v_out[x] = v
-            d_out[x] = d
-            t_out[x] = num
-
-
-@njit(cache=True, nogil=True, error_model="numpy")
-def _row_hue_saturation(v_in, d_in, t_in, n, h_out, s_out):
-    """Exact HSV_FULL hue and saturation from ``_row_levels``' output (see the module docstring)."""
-    for x in range(n):
-        v = _I32(v_in[x])
-        d = _I32(d_in[x])
-        num = _I32(t_in[x])
-        fv = _F32(max(v, _I32(1)))
-        fd = _F32(max(d, _I32(1)))
-        q = _F32(1.0) / (fv * fd)
-        s_div = _I32(_F32(1044480.0) * (q * fd) + _F32(0.5))
-        h_div = _I32(_F32(1048576.0 / 6.0) * (q * fv) + _F32(0.5))
-        s = _I32(_I32(_I32(d * s_div) + _I32(2048)) >> _I32(12))
-        h = _I32(_I32(_I32(_I32(num * h_div) + _I32(2048)) >> _I32(12)) & _I32(255))
-        h_out[x] = _U8(h)
-        s_out[x] = _U8(s)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -248,19 +247,17 @@ def _row_clear(out, n):
 
 @njit(cache=True, nogil=True, inline="always")
 def _row_views(row_bytes, stride):
-    """The row buffers in ``row_bytes`` (uint8[>= 7 stride]): V, D, H, S, the classes, the int16 hue numerator."""
+    """The row buffers in ``row_bytes`` (uint8[>= 4 stride]): H, S, V and the classes."""
     return (
         row_bytes[0:stride],
         row_bytes[stride : 2 * stride],
         row_bytes[2 * stride : 3 * stride],
         row_bytes[3 * stride : 4 * stride],
-        row_bytes[4 * stride : 5 * stride],
-        row_bytes[5 * stride : 7 * stride].view(np.int16),
     )
 
 
 @njit(cache=True, nogil=True, inline="always")
-def classify_row(pixels, n, bgr, boxes, v, d, h, s, hue_numerator, out):
+def classify_row(pixels, n, bgr, boxes, h, s, v, out):
     """Signatures 0..7 of ``n`` packed pixels into ``out[:n]``.
 
     Parameters
@@ -269,15 +266,13 @@ def classify_row(pixels, n, bgr, boxes, v, d, h, s, hue_numerator, out):
     n : int, pixels
     bgr : bool, channel order (else RGB)
     boxes : uint8[k, 7], ``pyxy.color.signature_boxes`` (slot order)
-    v, d, h, s : uint8[>= n], scratch (from :func:`_row_views`)
-    hue_numerator : int16[>= n], scratch
+    h, s, v : uint8[>= n], scratch (from :func:`_row_views`)
     out : uint8[>= n]
 
     Inlined into its callers, which carve the buffers once per frame (a
     call per row that carved them cost 20-30 % of the classification).
     """
-    _row_levels(pixels, bgr, n, v, d, hue_numerator)
-    _row_hue_saturation(v, d, hue_numerator, n, h, s)
+    _row_hsv(pixels, bgr, n, h, s, v)
     _row_clear(out, n)
     for k in range(boxes.shape[0] - 1, -1, -1):
         _row_box(
@@ -290,10 +285,10 @@ def classify_frame(frame, boxes, bgr, out):
     """Fill ``out`` (H x W uint8) with each pixel's signature 0..7; ``frame`` is C-contiguous H x W x 3."""
     rows, cols = frame.shape[0], frame.shape[1]
     stride = row_stride(cols)
-    v, d, h, s, _, numerator = _row_views(np.empty(row_bytes_size(cols), np.uint8), stride)
+    h, s, v, _ = _row_views(np.empty(row_bytes_size(cols), np.uint8), stride)
     flat = frame.reshape(rows * cols * 3)
     for y in range(rows):
-        classify_row(flat[y * cols * 3 : (y + 1) * cols * 3], cols, bgr, boxes, v, d, h, s, numerator, out[y])
+        classify_row(flat[y * cols * 3 : (y + 1) * cols * 3], cols, bgr, boxes, h, s, v, out[y])
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -450,7 +445,7 @@ def find_band(
     width = x1 - x0
     flat = frame.reshape(frame.shape[0] * cols * 3)
     stride = row_stride(width)
-    v, d, h, s, classes, numerator = _row_views(row_bytes, stride)
+    h, s, v, classes = _row_views(row_bytes, stride)
     words = classes.view(np.uint64)
     max_runs = width // min_run + 1
     pool = 3 * max_runs + 2
@@ -495,7 +490,7 @@ def find_band(
         n_merged = 0
         if y < y1:
             first = (y * cols + x0) * 3
-            classify_row(flat[first : first + 3 * width], width, bgr, boxes, v, d, h, s, numerator, classes)
+            classify_row(flat[first : first + 3 * width], width, bgr, boxes, h, s, v, classes)
             n_cur = _row_runs(
                 classes, words, width, x0, min_run, r_start[curo : curo + run_room], r_end[curo : curo + run_room],
                 r_sig[curo : curo + run_room],
