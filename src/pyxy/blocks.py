@@ -158,7 +158,11 @@ class Blocks(Sequence[Block]):
     __slots__ = ("_array",)
 
     def __init__(self, array: np.ndarray) -> None:
-        if not isinstance(array, np.ndarray) or array.dtype != BLOCK_DTYPE or array.ndim != 1:
+        if (
+            not isinstance(array, np.ndarray)
+            or array.ndim != 1
+            or (array.dtype is not BLOCK_DTYPE and array.dtype != BLOCK_DTYPE)
+        ):
             raise TypeError(
                 "Blocks wraps a 1-D array of pyxy.blocks.BLOCK_DTYPE; use Blocks.from_blocks for Block objects"
             )

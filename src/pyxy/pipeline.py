@@ -158,6 +158,8 @@ class Pipeline:
         self._min_area = check_int(min_area, "min_area", minimum=0)
         self._max_blocks = check_int(max_blocks, "max_blocks", minimum=0, allow_none=True)
         self._max_per_sig = check_int(max_blocks_per_signature, "max_blocks_per_signature", minimum=0, allow_none=True)
+        self._block_cap = -1 if self._max_blocks is None else self._max_blocks  # the selection kernel's "no cap"
+        self._signature_cap = -1 if self._max_per_sig is None else self._max_per_sig
         if not isinstance(color_codes, str) or color_codes not in COLOR_CODE_MODES:
             raise ParameterError(
                 f"color_codes must be one of {', '.join(map(repr, COLOR_CODE_MODES))}, got {color_codes!r}"
@@ -283,7 +285,12 @@ class Pipeline:
     def _select(self, raw: np.ndarray) -> Blocks:
         if self._cc_mode == "only" or (self._cc_mode != "disabled" and self._cc_signatures):
             raw = combine_color_codes(raw, self._cc_signatures, self._cc_mode, self._cc_distance)
-        return select_blocks(raw, self._max_blocks, self._max_per_sig, self._orientation)
+        # select_blocks without its conversions: raw is the kernel's (or the
+        # colour-code stage's) contiguous record array already.
+        n = len(raw)
+        out = np.empty(n if self._max_blocks is None else min(n, self._max_blocks), BLOCK_DTYPE)
+        k = _ks.select_blocks(raw, n, self._block_cap, self._signature_cap, self._orientation, out)
+        return Blocks(out[:k])
 
     __call__ = process
 
