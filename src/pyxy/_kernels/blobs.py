@@ -12,7 +12,7 @@ Data flow, per row (no full-frame mask or label image exists)::
     runs x runs of the previous row --same signature, shared column--> union-find
     blobs that no run of this row continued --area >= min_area--> RAW_BLOB_DTYPE rows
 
-**Classification.** Every loop of the first three steps is branch-free and
+**Classification.** Both loops of the first two steps are branch-free and
 has no table lookup, so LLVM vectorises it (AVX2 here: 8 to 32 pixels per
 instruction). The levels are exactly OpenCV's: ``s = (d * S_DIV[v] + 2048)
 >> 12`` and ``h = (num * H_DIV[d] + 2048) >> 12 mod 256`` with OpenCV's
@@ -20,30 +20,42 @@ instruction). The levels are exactly OpenCV's: ``s = (d * S_DIV[v] + 2048)
 up (a vector gather is slow): with one float32 division ``q = 1 / (v * d)``
 (``v``, ``d`` at least 1), ``S_DIV[v] = int(1044480 * (q * d) + 0.5)`` and
 ``H_DIV[d] = int(174762.67 * (q * v) + 0.5)``. IEEE float32 division and
-multiplication are correctly rounded on every machine, so this is a fixed
-function of ``(v, d)``; ``tests/test_color.py`` checks it equals both
-tables for every one of the 32896 pairs with ``d <= v``, and the whole
-classification against ``cv2.cvtColor`` for all 2**24 colours. A box test
+multiplication are correctly rounded on every machine (numba contracts
+nothing into FMAs without ``fastmath``), so this is a fixed function of
+``(v, d)``; ``tests/test_kernel_rows.py`` checks it equals both tables for
+every one of the 32896 pairs with ``d <= v``, and ``tests/test_color.py``
+the whole classification against ``cv2.cvtColor`` for all 2**24 colours. A box test
 is ``(h - hue_min) mod 256 <= hue_span`` and the same for S and V, on
 uint8 lanes (32 pixels per instruction): boxes are tested from the highest
 slot down, each overwriting, so the lowest slot wins an overlap as on Pixy.
 
-Measured on the astronaut photograph at 320x200 with the three demo
-signatures, classification alone, one thread, this project's 2-core AMD
-EPYC VM (medians; the VM drifts by up to 2x, so each line compares methods
-measured in the same process):
+Measured on the astronaut photograph with the three demo signatures,
+classification alone, one thread, this project's 2-core AMD EPYC VM. The
+VM's speed drifts by up to 2x from minute to minute, so each comparison
+below times both methods in the same process, calls interleaved, and the
+ratio is the median of per-pair ratios:
 
-| method | tables | back to back | note |
-| --- | ---: | ---: | --- |
-| flat table over all 2**24 colours (previous default) | 16 MB | 123-215 µs | misses on colourful photos |
-| these row loops | 49 B | 130-140 µs, then 75-110 µs after the loop fixes below | no miss possible |
-| the same arithmetic per pixel, branchy | 2 KB | 650-750 µs | not vectorised |
-| exact HSV with S_DIV/H_DIV looked up per pixel | 2 KB | 113-136 µs for the S/H loop alone | scalar gathers |
-| (v, d) saturation-value table + a 192 KB triangular hue table | 256 KB | 360 µs | three dependent lookups a pixel |
-| two float32 divisions instead of one | 49 B | 1.1x the one-division loop | |
+| method | tables | time against the flat table | after a 32 MB write |
+| --- | ---: | ---: | ---: |
+| flat table over all 2**24 colours (the previous default) | 16 MB | 1 | 1 |
+| these row loops, 320x200 | 21 B | 0.58x (131 against 230 µs) | 0.22x (189 against 873 µs) |
+| these row loops, 640x400 | 21 B | 0.74x | 0.30x |
+| these row loops, 1920x1080 | 21 B | 0.68x | 0.60x |
+
+Approaches measured and dropped on the way (320x200, against the kept
+form in the same process):
+
+| method | tables | time |
+| --- | ---: | ---: |
+| the same arithmetic per pixel, branchy, not vectorised | 2 KB | about 5x |
+| S_DIV and H_DIV looked up per pixel (scalar loads stop the vectoriser) | 2 KB | 2.5x for the S/H loop |
+| a (v, d) saturation-value table and a triangular (sector, d, num) hue table | 256 KB | about 3x the flat table |
+| two float32 divisions (1044480 / v and 1048576 / 6d) instead of one | 21 B | about 1.1x for the S/H loop |
+| levels, then H and S, in two loops through row buffers | 21 B | 1.15x (fused since) |
+| a classifier called per row that carved its buffers each time | 21 B | 1.14x (carved once per frame since) |
 
 Three rules made the difference between a vectorised loop and a scalar one
-(each measured 3-10x): ``error_model="numpy"`` (else numba guards every
+(each measured at 3-10x): ``error_model="numpy"`` (else numba guards every
 division with a zero test and a branch), every load unconditional (``cur =
 o[x]; o[x] = a if ok else cur``, never ``a if ok else o[x]``), and explicit
 int32/int16 casts after each operation (numba widens integer arithmetic to
