@@ -4,6 +4,7 @@
 #   make test       table-driven C tests (tests/test_pyxy.c), also under ASan/UBSan when clang is there
 #   make cross      arm-none-eabi-gcc -mcpu=cortex-m0 -Os: code size per object, RAM per frame width
 #   make fuzz       libFuzzer target (clang); make fuzz-run FUZZ_SECONDS=20 runs it for that long
+#                   (rows in chunks of 24 pixels, checked against a flood fill that classifies pixel by pixel)
 #   make clean
 #
 # The host libraries are built for frames up to HOST_MAX_WIDTH pixels wide
@@ -20,7 +21,14 @@ FUZZ_SECONDS ?= 20
 
 WARNINGS = -std=c99 -Wall -Wextra -pedantic -Werror -Wshadow -Wconversion -Wno-sign-conversion
 CFLAGS ?= -O2
-HOST_CFLAGS = $(WARNINGS) $(CFLAGS) -fPIC -Iinclude -DPYXY_MAX_WIDTH=$(HOST_MAX_WIDTH)
+# The host libraries: -O3 (gcc vectorises the classification loops only from -O3), this machine's
+# vector instructions (numba's kernels use them too; HOST_ARCH= gives a library for any machine of this
+# architecture) and rows classified HOST_CHUNK pixels at a time (PYXY_ROW_CHUNK, see pyxy_config.h).
+HOST_OPT ?= -O3
+HOST_ARCH ?= -march=native
+HOST_CHUNK ?= 512
+HOST_CFLAGS = $(WARNINGS) $(CFLAGS) $(HOST_OPT) $(HOST_ARCH) -fPIC -Iinclude -DPYXY_MAX_WIDTH=$(HOST_MAX_WIDTH) \
+	-DPYXY_ROW_CHUNK=$(HOST_CHUNK)
 CROSS_CFLAGS = $(WARNINGS) -mcpu=cortex-m0 -mthumb -Os -ffreestanding -ffunction-sections -fdata-sections -Iinclude
 
 SOURCES = src/pyxy_color.c src/pyxy_blobs.c src/pyxy_select.c src/pyxy_wire.c
@@ -33,7 +41,7 @@ TEST_HEADERS = tests/vectors.h tests/pyxy_signatures.h
 
 all: $(BUILD)/libpyxy.so $(BUILD)/libpyxy.a
 
-$(BUILD)/obj/%.o: src/%.c $(HEADERS)
+$(BUILD)/obj/%.o: src/%.c $(HEADERS) Makefile
 	@mkdir -p $(dir $@)
 	$(CC) $(HOST_CFLAGS) -c $< -o $@
 
@@ -44,10 +52,11 @@ $(BUILD)/libpyxy.a: $(OBJECTS)
 	rm -f $@
 	ar rcs $@ $(OBJECTS)
 
-# The tests run three builds of the kernel: the default (Pixy-sized) limits; small limits without
-# moments (frames that exceed them must give PYXY_E_WIDTH / PYXY_E_RUNS, the others the same blobs);
-# and, when clang is there, the default limits under AddressSanitizer and UndefinedBehaviorSanitizer.
-SMALL_LIMITS = -DPYXY_MAX_WIDTH=64 -DPYXY_MAX_RUNS=8 -DPYXY_MOMENTS=0
+# The tests run three builds of the kernel: the default (Pixy-sized) limits, one pixel at a time; small
+# limits without moments, classified in chunks of 16 pixels (frames that exceed the limits must give
+# PYXY_E_WIDTH / PYXY_E_RUNS, the others the same blobs); and, when clang is there, the default limits
+# with the host library's chunks under AddressSanitizer and UndefinedBehaviorSanitizer.
+SMALL_LIMITS = -DPYXY_MAX_WIDTH=64 -DPYXY_MAX_RUNS=8 -DPYXY_MOMENTS=0 -DPYXY_ROW_CHUNK=16
 TEST_INPUTS = tests/test_pyxy.c $(SOURCES) $(HEADERS) $(TEST_HEADERS)
 TEST_BUILD = -Iinclude -Isrc -Itests tests/test_pyxy.c $(SOURCES)
 
@@ -61,7 +70,8 @@ $(BUILD)/test_pyxy_small: $(TEST_INPUTS)
 
 $(BUILD)/test_pyxy_sanitized: $(TEST_INPUTS)
 	@mkdir -p $(dir $@)
-	$(CLANG) $(WARNINGS) -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all $(TEST_BUILD) -o $@
+	$(CLANG) $(WARNINGS) -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all -DPYXY_ROW_CHUNK=$(HOST_CHUNK) \
+		-DCOLOUR_STEP=7 $(TEST_BUILD) -o $@
 
 test: $(BUILD)/test_pyxy $(BUILD)/test_pyxy_small
 	$(BUILD)/test_pyxy
@@ -82,7 +92,7 @@ cross: $(CROSS_OBJECTS)
 $(BUILD)/fuzz_pyxy: fuzz/fuzz_pyxy.c $(SOURCES) $(HEADERS)
 	@mkdir -p $(dir $@)
 	$(CLANG) $(WARNINGS) -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
-		-DPYXY_MAX_WIDTH=64 -Iinclude -Isrc fuzz/fuzz_pyxy.c $(SOURCES) -o $@
+		-DPYXY_MAX_WIDTH=64 -DPYXY_ROW_CHUNK=24 -Iinclude -Isrc fuzz/fuzz_pyxy.c $(SOURCES) -o $@
 
 fuzz: $(BUILD)/fuzz_pyxy
 

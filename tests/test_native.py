@@ -1,4 +1,4 @@
-"""The C kernel (native/) against the Python pyxy: colours, raw blob rows, Blocks, selection, wire bytes.
+"""The C kernel (native/) against the Python pyxy: colours, blob records, Blocks, selection, wire bytes.
 
 Tests marked with the ``backend`` fixture (tests/conftest.py) run once per
 available backend; the others compare the two backends directly and are
@@ -27,7 +27,7 @@ from conftest import ASTRONAUT, DATA, load_rgb
 from pyxy import _backend, native
 from pyxy._kernels import blobs as kb
 from pyxy.cli import main
-from pyxy.color import colour_table
+from pyxy.color import LOWEST_BIT, colour_table, signature_boxes
 from pyxy.export_c import c_header
 from pyxy.pipeline import select_blocks
 from pyxy.protocol import pixy1, pixy2
@@ -45,6 +45,16 @@ def every_colour() -> np.ndarray:
     return np.stack([(c >> 16) & 255, (c >> 8) & 255, c & 255], -1).astype(np.uint8).reshape(4096, 4096, 3)
 
 
+def numba_find_blobs(
+    frame: np.ndarray, boxes: np.ndarray, bgr: bool, min_run: int, min_area: int, x0: int, x1: int, y0: int, y1: int,
+    out: np.ndarray,
+) -> int:  # fmt: skip
+    """The numba kernel (``pyxy._kernels.blobs.find_blobs``) with its scratch made here."""
+    work = np.empty(kb.work_size(x1 - x0, min_run), np.int64)
+    row_bytes = np.empty(kb.row_bytes_size(x1 - x0), np.uint8)
+    return int(kb.find_blobs(frame, boxes, bgr, min_run, min_area, x0, x1, y0, y1, out, work, row_bytes))
+
+
 def both_kernels(
     frame: np.ndarray,
     sigs: pyxy.SignatureSet,
@@ -53,18 +63,28 @@ def both_kernels(
     roi: tuple[int, int, int, int] | None = None,
     channels: str = "rgb",
 ) -> np.ndarray:
-    """Raw rows of the numba and the C kernel on one frame; asserts they are identical (order too)."""
+    """Blob records of the numba and the C kernel on one frame; asserts they are identical (order too)."""
     rows, cols = frame.shape[:2]
     x0, x1, y0, y1 = roi or (0, cols, 0, rows)
     table = colour_table(sigs, channels)  # type: ignore[arg-type]
     capacity = kb.output_capacity(y1 - y0, x1 - x0, min_run, min_area)
-    numba_rows = np.full((capacity, kb.N_FIELDS), -7, np.int64)
-    c_rows = np.full((capacity, kb.N_FIELDS), -7, np.int64)
-    n = kb.find_blobs(frame, table.table, min_run, min_area, x0, x1, y0, y1, numba_rows)
-    m = native.find_blobs(frame, native.tables_for(table, sigs), min_run, min_area, x0, x1, y0, y1, c_rows)
+    numba_blobs = np.zeros(capacity, kb.RAW_BLOB_DTYPE)
+    c_blobs = np.zeros(capacity, kb.RAW_BLOB_DTYPE)
+    packed = np.ascontiguousarray(frame)  # the numba kernel's contract; C reads strided rows in place
+    n = numba_find_blobs(packed, table.boxes, channels == "bgr", min_run, min_area, x0, x1, y0, y1, numba_blobs)
+    m = native.find_blobs(frame, native.tables_for(table, sigs), min_run, min_area, x0, x1, y0, y1, c_blobs)
     assert m == n
-    np.testing.assert_array_equal(c_rows[:m], numba_rows[:n])
-    return c_rows[:m]
+    assert np.array_equal(c_blobs[:m], numba_blobs[:n])  # field by field, record by record
+    assert np.array_equal(c_blobs[m:], np.zeros(capacity - m, kb.RAW_BLOB_DTYPE))  # nothing written past them
+    return c_blobs[:m]
+
+
+def by_bit_tables(frame: np.ndarray, sigs: pyxy.SignatureSet, channels: str) -> np.ndarray:
+    """Pixy's definition: the lowest set bit of HClass[h] & SClass[s] & VClass[v] of cv2's HSV_FULL."""
+    code = cv2.COLOR_RGB2HSV_FULL if channels == "rgb" else cv2.COLOR_BGR2HSV_FULL
+    hsv = cv2.cvtColor(frame, code)
+    hue, saturation, value = pyxy.class_tables(sigs)
+    return np.asarray(LOWEST_BIT[hue[hsv[..., 0]] & saturation[hsv[..., 1]] & value[hsv[..., 2]]])
 
 
 # --------------------------------------------------------------------------- colour: all 2**24 colours
@@ -96,27 +116,52 @@ def test_hsv_of_every_colour_equals_opencv(channels: str) -> None:
 )
 @pytest.mark.parametrize("channels", ["rgb", "bgr"])
 def test_classify_every_colour_equals_pyxy_classify(sigs: pyxy.SignatureSet, channels: str) -> None:
-    tables = native.class_tables(sigs)
-    np.testing.assert_array_equal(tables, np.stack(pyxy.class_tables(sigs)))
+    tables = native.build_tables(sigs)
+    np.testing.assert_array_equal(tables.boxes, signature_boxes(sigs))
     frame = every_colour()
-    np.testing.assert_array_equal(
-        native.classify(frame, tables, channels),  # type: ignore[arg-type]
-        pyxy.classify(frame, sigs, channels=channels),  # type: ignore[arg-type]
-    )
+    got = native.classify(frame, tables, channels)  # type: ignore[arg-type]
+    np.testing.assert_array_equal(got, pyxy.classify(frame, sigs, channels=channels))  # type: ignore[arg-type]
+    np.testing.assert_array_equal(got, by_bit_tables(frame, sigs, channels))
 
 
 @needs_native
 @given(signature_sets())
-def test_class_tables_equal_python(sigs: pyxy.SignatureSet) -> None:
-    np.testing.assert_array_equal(native.class_tables(sigs), np.stack(pyxy.class_tables(sigs)))
+def test_c_tables_are_python_s_boxes(sigs: pyxy.SignatureSet) -> None:
+    tables = native.build_tables(sigs)
+    np.testing.assert_array_equal(tables.boxes, signature_boxes(sigs))
+    for channels in ("rgb", "bgr"):
+        native_tables = native.tables_for(colour_table(sigs, channels), sigs)
+        np.testing.assert_array_equal(native_tables.tables.boxes, signature_boxes(sigs))
 
 
-# --------------------------------------------------------------------------- raw rows: C == numba, in order
+@needs_native
+def test_c_tables_api() -> None:
+    sigs = pyxy.SignatureSet({3: SIGNATURES[0], 1: SIGNATURES[3]})
+    tables = native.build_tables(sigs)
+    assert tables.count == 2
+    assert ctypes.sizeof(tables) == 50
+    assert [int(row[0]) for row in tables.boxes] == [1, 3]  # slot order
+    frame = np.random.default_rng(1).integers(0, 256, (40, 50, 3)).astype(np.uint8)
+    native_tables = native.tables_for(colour_table(sigs, "bgr"), sigs)
+    # NativeTables carry their channel order; an explicit one wins.
+    np.testing.assert_array_equal(native.classify(frame, native_tables), pyxy.classify(frame, sigs, channels="bgr"))
+    np.testing.assert_array_equal(native.classify(frame, native_tables, "rgb"), native.classify(frame, tables))
+    tables.count = 9  # not valid: refused by C, never read past its boxes
+    with pytest.raises(pyxy.PyxyError, match="PYXY_E_ARGUMENT"):
+        native.classify(frame, tables)
+    assert native.build_tables(pyxy.SignatureSet({})).count == 0
+    with pytest.raises(pyxy.ParameterError, match="not built for these signatures"):
+        native.tables_for(colour_table(ASTRONAUT_SIGS), sigs)
+    with pytest.raises(pyxy.ParameterError, match="build_tables"):
+        native.NativeTables(np.zeros((3, 256), np.uint8), "rgb")  # type: ignore[arg-type]
+
+
+# --------------------------------------------------------------------------- blob records: C == numba, in order
 
 
 @needs_native
 @given(scenes(max_side=24), st.integers(1, 4), st.integers(0, 8))
-def test_raw_rows_equal_numba_on_scenes(
+def test_records_equal_numba_on_scenes(
     scene: tuple[np.ndarray, pyxy.SignatureSet], min_run: int, min_area: int
 ) -> None:
     frame, sigs = scene
@@ -126,7 +171,7 @@ def test_raw_rows_equal_numba_on_scenes(
 
 @needs_native
 @given(scenes(max_side=20), st.data())
-def test_raw_rows_equal_numba_in_a_region(scene: tuple[np.ndarray, pyxy.SignatureSet], data: st.DataObject) -> None:
+def test_records_equal_numba_in_a_region(scene: tuple[np.ndarray, pyxy.SignatureSet], data: st.DataObject) -> None:
     frame, sigs = scene
     rows, cols = frame.shape[:2]
     x0 = data.draw(st.integers(0, cols - 1))
@@ -146,7 +191,7 @@ def test_raw_rows_equal_numba_in_a_region(scene: tuple[np.ndarray, pyxy.Signatur
         (97, 1, 1, None),
     ],
 )
-def test_raw_rows_equal_numba_on_the_astronaut(width: int, min_run: int, min_area: int, roi: tuple | None) -> None:
+def test_records_equal_numba_on_the_astronaut(width: int, min_run: int, min_area: int, roi: tuple | None) -> None:
     frame = load_rgb(ASTRONAUT, width)
     assert len(both_kernels(frame, ASTRONAUT_SIGS, min_run, min_area, roi)) > 0
     both_kernels(np.ascontiguousarray(frame[..., ::-1]), ASTRONAUT_SIGS, min_run, min_area, roi, "bgr")
@@ -154,7 +199,7 @@ def test_raw_rows_equal_numba_on_the_astronaut(width: int, min_run: int, min_are
 
 @needs_native
 @pytest.mark.parametrize("name", sorted(p.name for p in DATA.glob("*.jpg")) or ["none"])
-def test_raw_rows_equal_numba_on_photographs(name: str) -> None:
+def test_records_equal_numba_on_photographs(name: str) -> None:
     if name == "none":
         pytest.skip("no photographs in tests/data")
     frame = load_rgb(DATA / name, 480)
@@ -187,10 +232,12 @@ def test_strided_and_reversed_frames() -> None:
     for view in (frame[::2], frame[:, ::2], frame[..., ::-1][..., ::-1], np.asfortranarray(frame)):
         copy = np.ascontiguousarray(view)
         cap = kb.output_capacity(copy.shape[0], copy.shape[1], 1, 0)
-        a, b = np.empty((cap, kb.N_FIELDS), np.int64), np.empty((cap, kb.N_FIELDS), np.int64)
+        a, b = np.empty(cap, kb.RAW_BLOB_DTYPE), np.empty(cap, kb.RAW_BLOB_DTYPE)
         n = native.find_blobs(view, tables, 1, 0, 0, copy.shape[1], 0, copy.shape[0], a)
         m = native.find_blobs(copy, tables, 1, 0, 0, copy.shape[1], 0, copy.shape[0], b)
-        np.testing.assert_array_equal(a[:n], b[:m])
+        assert n == m > 0
+        assert np.array_equal(a[:n], b[:m])
+    both_kernels(frame[::2], ASTRONAUT_SIGS, 1, 0)  # every other row: strided rows, read in place
 
 
 # --------------------------------------------------------------------------- Blocks through the Pipeline
@@ -241,11 +288,12 @@ def test_pipeline_blocks_identical_on_both_backends() -> None:
                 results[name] = (pipeline.process(frame), pipeline.find_blobs(frame))
         assert results["native"][0] == results["numba"][0], opts
         assert len(results["native"][0]) > 0
-        c_rows, numba_rows = results["native"][1], results["numba"][1]
+        c_blobs, numba_blobs = results["native"][1], results["numba"][1]
+        assert c_blobs.dtype == numba_blobs.dtype == pyxy.RAW_BLOB_DTYPE
         if opts.get("threads", 1) > 1:  # numba's bands finish blobs in another order
-            c_rows = c_rows[np.argsort(c_rows[:, kb.F_FIRST])]
-            numba_rows = numba_rows[np.argsort(numba_rows[:, kb.F_FIRST])]
-        np.testing.assert_array_equal(c_rows, numba_rows)
+            c_blobs = c_blobs[np.argsort(c_blobs["first"])]
+            numba_blobs = numba_blobs[np.argsort(numba_blobs["first"])]
+        assert np.array_equal(c_blobs, numba_blobs)
 
 
 @pytest.mark.usefixtures("backend")
@@ -350,7 +398,7 @@ def test_stream_row_by_row_equals_the_whole_frame() -> None:
         stream.begin()
         for row in frame:
             stream.push_row(row)
-        np.testing.assert_array_equal(stream.end(), whole)
+        assert np.array_equal(stream.end(), whole)
         assert stream.dropped == 0
     # Too small a blob array keeps the largest blobs, in selection order.
     small = native.Stream(tables, frame.shape[1], min_run=1, min_area=3, capacity=7)
@@ -438,17 +486,54 @@ def test_wire_bytes_of_pipeline_blocks() -> None:
 def test_arguments_are_checked_before_c() -> None:
     frame = np.zeros((4, 5, 3), np.uint8)
     tables = native.tables_for(colour_table(ASTRONAUT_SIGS), ASTRONAUT_SIGS)
-    with pytest.raises(ctypes.ArgumentError):  # ndpointer: int32 rows
-        native.find_blobs(frame, tables, 1, 0, 0, 5, 0, 4, np.empty((20, kb.N_FIELDS), np.int32))
-    rows = np.empty((20, kb.N_FIELDS), np.int64)
-    rows.setflags(write=False)
-    with pytest.raises(ctypes.ArgumentError):  # ndpointer: read-only rows
-        native.find_blobs(frame, tables, 1, 0, 0, 5, 0, 4, rows)
+    with pytest.raises(pyxy.ParameterError, match="RAW_BLOB_DTYPE"):  # int64 rows are not blob records
+        native.find_blobs(frame, tables, 1, 0, 0, 5, 0, 4, np.empty((20, 13), np.int64))
+    records = np.empty(20, kb.RAW_BLOB_DTYPE)
+    records.setflags(write=False)
+    with pytest.raises(pyxy.ParameterError, match="writeable"):
+        native.find_blobs(frame, tables, 1, 0, 0, 5, 0, 4, records)
+    with pytest.raises(pyxy.ParameterError, match="RAW_BLOB_DTYPE"):
+        native.select_blobs(np.zeros((3, 13), np.int64))
+    lib = native.load()
+    with pytest.raises(ctypes.ArgumentError):  # ndpointer: the C function itself refuses a wrong dtype
+        lib.pyxy_select(np.zeros(3, np.int64), 3, 1, np.zeros(3, native._BLOCK_DTYPE), 3, None)
+    with pytest.raises(ctypes.ArgumentError):  # and tables of the wrong type
+        lib.pyxy_classify_row(np.zeros((3, 256), np.uint8), 0, frame.reshape(-1), 20, np.zeros(20, np.uint8))
     with pytest.raises(pyxy.FrameError, match="outside"):
-        native.find_blobs(frame, tables, 1, 0, 0, 6, 0, 4, np.empty((20, kb.N_FIELDS), np.int64))
+        native.find_blobs(frame, tables, 1, 0, 0, 6, 0, 4, np.empty(20, kb.RAW_BLOB_DTYPE))
     too_wide = np.zeros((1, native.max_width() + 1, 3), np.uint8)
     with pytest.raises(pyxy.FrameError, match="PYXY_BACKEND=numba"):
-        native.find_blobs(too_wide, tables, 1, 0, 0, too_wide.shape[1], 0, 1, np.empty((9999, 13), np.int64))
+        native.find_blobs(too_wide, tables, 1, 0, 0, too_wide.shape[1], 0, 1, np.empty(9999, kb.RAW_BLOB_DTYPE))
+
+
+@needs_native
+def test_blob_layout_is_checked_at_load() -> None:
+    lib = native.load()
+    names = kb.RAW_BLOB_DTYPE.names or ()
+    assert lib.pyxy_sizeof_blob() == kb.RAW_BLOB_DTYPE.itemsize == 64
+    offsets = {name: field[1] for name, field in (kb.RAW_BLOB_DTYPE.fields or {}).items()}
+    assert [lib.pyxy_blob_offset(i) for i in range(len(names))] == [offsets[name] for name in names]
+    assert lib.pyxy_blob_offset(len(names)) == ctypes.c_size_t(-1).value
+    assert lib.pyxy_sizeof_tables() == ctypes.sizeof(native.Tables) == 50
+    # What load() would say of a library whose record differs.
+    problem = native._blob_layout_problem
+    assert problem(lambda i, name: 8 * i, 64, "x") == "x has first at offset 48, RAW_BLOB_DTYPE at 44"
+    shifted = problem(lambda i, name: offsets[name] + (name == "angle"), 64, "x")
+    assert shifted == "x has angle at offset 59, RAW_BLOB_DTYPE at 58"
+    assert problem(lambda i, name: 0, 20, "x") == "x is 20 bytes, RAW_BLOB_DTYPE 64"
+
+
+@pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+def test_a_library_without_moments_is_refused(tmp_path: Path) -> None:
+    build = tmp_path / "build"
+    subprocess.run(
+        ["make", "-s", "-C", str(NATIVE), f"BUILD={build}", "CFLAGS=-O0 -DPYXY_MOMENTS=0", "HOST_ARCH=",
+         f"{build}/libpyxy.so"],
+        check=True, capture_output=True,
+    )  # fmt: skip
+    out = run_python(PROBE, PYXY_BACKEND="native", PYXY_NATIVE_LIB=str(build / "libpyxy.so")).stdout
+    assert out.startswith("NativeLibraryError |"), out
+    assert "struct pyxy_blob is 20 bytes, RAW_BLOB_DTYPE 64" in out
 
 
 # --------------------------------------------------------------------------- export-c and the C tests' inputs
@@ -487,7 +572,7 @@ def test_vectors_of_the_c_tests_are_current() -> None:
 
 
 @pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
-def test_exported_header_compiles_and_its_tables_are_python_s(tmp_path: Path) -> None:
+def test_exported_header_compiles_and_its_boxes_are_python_s(tmp_path: Path) -> None:
     sigs = pyxy.SignatureSet(
         {
             1: pyxy.Signature(hue=(250, 10), saturation=(100, 255), label="tricky */ label\n\u00e9"),
@@ -497,8 +582,11 @@ def test_exported_header_compiles_and_its_tables_are_python_s(tmp_path: Path) ->
     (tmp_path / "pyxy_signatures.h").write_text(c_header(sigs, source="a */ b.json"))
     (tmp_path / "probe.c").write_text(
         '#include <stdio.h>\n#include "pyxy_signatures.h"\n'
-        'int main(void) { unsigned i; for (i = 0; i < 256; ++i) printf("%u %u %u\\n", '
-        "PYXY_SIGNATURE_TABLES.hue[i], PYXY_SIGNATURE_TABLES.saturation[i], PYXY_SIGNATURE_TABLES.value[i]);\n"
+        "int main(void) { unsigned i, f; const pyxy_tables *t = &PYXY_SIGNATURE_TABLES;\n"
+        'printf("%u\\n", t->count);\n'
+        "for (i = 0; i < PYXY_MAX_SIGNATURES; ++i) { const pyxy_box *b = &t->boxes[i];\n"
+        "const unsigned v[7] = {b->slot, b->hue_min, b->hue_span, b->sat_min, b->sat_span, b->val_min, b->val_span};\n"
+        'for (f = 0; f < 7; ++f) { printf("%u ", v[f]); }\nprintf("\\n"); }\n'
         'printf("%u %u %u\\n", PYXY_SIGNATURE_MASK, PYXY_COLOR_CODE_MASK, PYXY_SIGNATURES[3].hue_max); return 0; }\n'
     )
     subprocess.run(
@@ -507,6 +595,9 @@ def test_exported_header_compiles_and_its_tables_are_python_s(tmp_path: Path) ->
         check=True,
     )  # fmt: skip
     lines = subprocess.run([str(tmp_path / "probe")], capture_output=True, text=True, check=True).stdout.split("\n")
-    got = np.array([[int(v) for v in line.split()] for line in lines[:256]]).T
-    np.testing.assert_array_equal(got, np.stack(pyxy.class_tables(sigs)))
-    assert lines[256].split() == ["9", "8", str(sigs[4].effective_box()[0][1])]
+    boxes = signature_boxes(sigs)
+    assert int(lines[0]) == len(boxes) == 2
+    got = np.array([[int(v) for v in line.split()] for line in lines[1:8]])
+    np.testing.assert_array_equal(got[: len(boxes)], boxes)
+    assert not got[len(boxes) :].any()  # the unused boxes are zero
+    assert lines[8].split() == ["9", "8", str(sigs[4].effective_box()[0][1])]

@@ -8,11 +8,15 @@
  * One input is read as:
  *   bytes 0..11   width, height, min_run, min_area, channels, x0, x1, y0, rows,
  *                 blob capacity, selection caps, wire buffer size
- *   bytes 12..23  two signatures' thresholds (6 bytes each) -> the tables
+ *   bytes 12..23  two signatures' thresholds (6 bytes each) -> the tables (one slot may get both)
  *   the rest      pixels (repeated to fill the frame), also read as blocks for the encoders
  *
  * Checked on every input (abort() on a failure, which libFuzzer reports):
  *   - no crash, no undefined behaviour, no read or write out of bounds;
+ *   - every pixel's signature, one at a time (pyxy_classify) and by rows in
+ *     chunks (pyxy_classify_row, built with PYXY_ROW_CHUNK=24), is the lowest
+ *     slot whose thresholds hold pyxy_hsv's levels, tested here on the
+ *     thresholds themselves (the last ones given for a slot);
  *   - the blobs equal those of a plain flood fill written here (4-connected
  *     components of each signature's run-filtered mask, area >= min_area),
  *     with the same areas, boxes, first pixels and pixel sums;
@@ -38,6 +42,9 @@ static pyxy_blob found[CAPACITY], kept[CAPACITY], expected[CAPACITY];
 static pyxy_block blocks[CAPACITY];
 static int stack[CAPACITY][2];
 static uint8_t wire[4096];
+static uint8_t row_classes[W_MAX];
+static pyxy_signature slot_sig[PYXY_MAX_SIGNATURES + 1]; /* the thresholds each slot was last given */
+static int slot_set[PYXY_MAX_SIGNATURES + 1];
 
 #define REQUIRE(cond)    \
     do {                 \
@@ -45,6 +52,42 @@ static uint8_t wire[4096];
             abort();     \
         }                \
     } while (0)
+
+/* The signature of levels (h, s, v) straight from the thresholds: the lowest slot that holds them. */
+static unsigned by_thresholds(const uint8_t hsv[3])
+{
+    unsigned slot;
+    for (slot = 1; slot <= PYXY_MAX_SIGNATURES; ++slot) {
+        const pyxy_signature *t = &slot_sig[slot];
+        const int in_hue = t->hue_min <= t->hue_max ? hsv[0] >= t->hue_min && hsv[0] <= t->hue_max
+                                                    : hsv[0] >= t->hue_min || hsv[0] <= t->hue_max;
+        if (slot_set[slot] && in_hue && hsv[1] >= t->sat_min && hsv[1] <= t->sat_max && hsv[2] >= t->val_min &&
+            hsv[2] <= t->val_max) {
+            return slot;
+        }
+    }
+    return 0;
+}
+
+/* Rows classified in chunks and pixel by pixel agree, and with the thresholds. */
+static void check_classes(const pyxy_tables *tables, pyxy_channels channels, unsigned width, unsigned height)
+{
+    unsigned x, y;
+    for (y = 0; y < height; ++y) {
+        REQUIRE(pyxy_classify_row(tables, channels, &frame[y][0][0], width, row_classes) == PYXY_OK);
+        for (x = 0; x < width; ++x) {
+            const uint8_t *p = frame[y][x];
+            uint8_t hsv[3];
+            if (channels == PYXY_BGR) {
+                pyxy_hsv(p[2], p[1], p[0], hsv);
+            } else {
+                pyxy_hsv(p[0], p[1], p[2], hsv);
+            }
+            REQUIRE(pyxy_classify(tables, channels, p[0], p[1], p[2]) == by_thresholds(hsv));
+            REQUIRE(row_classes[x] == by_thresholds(hsv));
+        }
+    }
+}
 
 static int before(const void *a, const void *b)
 {
@@ -103,11 +146,11 @@ static size_t flood_fill(const pyxy_config *config, unsigned y1)
                 int k;
                 --top;
                 b.area++;
-                b.sum_x += (uint64_t)px;
-                b.sum_y += (uint64_t)py;
-                b.sum_xx += (uint64_t)px * (uint64_t)px;
-                b.sum_yy += (uint64_t)py * (uint64_t)py;
-                b.sum_xy += (uint64_t)px * (uint64_t)py;
+                b.sum_x += px;
+                b.sum_y += py;
+                b.sum_xx += (int64_t)px * px;
+                b.sum_yy += (int64_t)py * py;
+                b.sum_xy += (int64_t)px * py;
                 b.left = (uint16_t)(px < b.left ? px : b.left);
                 b.right = (uint16_t)(px > b.right ? px : b.right);
                 b.bottom = (uint16_t)(py > b.bottom ? py : b.bottom);
@@ -218,11 +261,15 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     }
     width = 1u + data[0] % W_MAX;
     height = 1u + data[1] % H_MAX;
-    pyxy_tables_clear(&tables);
-    memcpy(&sig, data + 12, sizeof sig);
-    pyxy_tables_add(&tables, 1u + data[4] % 7u, &sig);
-    memcpy(&sig, data + 18, sizeof sig);
-    pyxy_tables_add(&tables, 1u + data[5] % 7u, &sig);
+    REQUIRE(pyxy_tables_clear(&tables) == PYXY_OK);
+    memset(slot_set, 0, sizeof slot_set);
+    for (i = 0; i < 2; ++i) {
+        const unsigned slot = 1u + data[4 + i] % 7u;
+        memcpy(&sig, data + 12 + 6 * i, sizeof sig);
+        REQUIRE(pyxy_tables_add(&tables, slot, &sig) == PYXY_OK);
+        slot_sig[slot] = sig;
+        slot_set[slot] = 1;
+    }
     pyxy_config_default(&config, &tables, (uint16_t)width);
     config.min_run = (uint16_t)(1u + data[2] % 4u);
     config.min_area = data[3] % 16u;
@@ -242,6 +289,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             }
         }
     }
+
+    check_classes(&tables, (pyxy_channels)config.channels, width, height);
 
     /* The frame path, whole and row by row, against the flood fill. */
     r = pyxy_find_blobs(&state, &config, &frame[0][0][0], sizeof frame[0], rows, found, CAPACITY, &n);

@@ -6,10 +6,10 @@
  *
  * Data flow, one row at a time (no frame buffer, mask or label image):
  *
- *   signature thresholds --pyxy_tables_add--> pyxy_tables (HClass, SClass, VClass)
+ *   signature thresholds --pyxy_tables_add--> pyxy_tables (one box per signature, in slot order)
  *   row of RGB888/BGR888 pixels --pyxy_push_row--> per pixel: exact OpenCV
- *       HSV_FULL in integer arithmetic, signature = lowest set bit of
- *       HClass[h] & SClass[s] & VClass[v]
+ *       HSV_FULL in integer arithmetic, signature = slot of the first box
+ *       that holds (h, s, v), 0 if none
  *     --> runs (maximal stretches of one signature, >= min_run pixels)
  *     --> blobs (runs of one signature on adjacent rows sharing a column,
  *         4-connectivity; union-find over the open blobs of two rows)
@@ -82,35 +82,73 @@ typedef struct pyxy_signature {
     uint8_t val_min, val_max;
 } pyxy_signature;
 
-/* Pixy's bit-class tables: bit s-1 of hue[h] is set where signature s accepts hue h. */
+/*
+ * One signature as the classifier tests it: a pixel with levels (h, s, v)
+ * is inside when, in 8-bit (mod 256) arithmetic,
+ *     (uint8_t)(h - hue_min) <= hue_span, (uint8_t)(s - sat_min) <= sat_span
+ *     and (uint8_t)(v - val_min) <= val_span.
+ * hue_span = hue_max - hue_min mod 256 (an arc of the hue circle, wrapping
+ * through 0 when hue_min > hue_max); sat_span and val_span are plain
+ * interval widths. The rows of pyxy.color.signature_boxes(), byte for byte.
+ */
+typedef struct pyxy_box {
+    uint8_t slot; /* the signature, 1..7 */
+    uint8_t hue_min, hue_span;
+    uint8_t sat_min, sat_span;
+    uint8_t val_min, val_span;
+} pyxy_box;
+
+/*
+ * The classification tables: the boxes of the enabled signatures, lowest
+ * slot first (boxes[0..count)). A pixel's signature is the slot of the first
+ * box that holds it, so the lowest slot wins an overlap: the lowest set bit
+ * of Pixy's HClass[h] & SClass[s] & VClass[v]. 50 bytes.
+ */
 typedef struct pyxy_tables {
-    uint8_t hue[256];
-    uint8_t saturation[256];
-    uint8_t value[256];
+    uint8_t count; /* 0..PYXY_MAX_SIGNATURES */
+    pyxy_box boxes[PYXY_MAX_SIGNATURES];
 } pyxy_tables;
 
-/* Clear every bit: no signature accepts anything. */
+/* No boxes: no signature accepts anything. */
 pyxy_result pyxy_tables_clear(pyxy_tables *tables);
-/* Add signature `slot` (1..7) with thresholds `sig` to the tables. */
+/*
+ * Set signature `slot` (1..7) to the thresholds `sig`: its box replaces the
+ * slot's old one, in slot order. A signature with sat_min > sat_max or
+ * val_min > val_max accepts nothing (the slot is left without a box).
+ * PYXY_E_ARGUMENT for a slot outside 1..7 or tables that are not valid
+ * (count above 7, slots not increasing).
+ */
 pyxy_result pyxy_tables_add(pyxy_tables *tables, unsigned slot, const pyxy_signature *sig);
 
 /* Exact OpenCV 8-bit COLOR_RGB2HSV_FULL of one pixel: hsv[0] = H, hsv[1] = S, hsv[2] = V. */
 void pyxy_hsv(uint8_t r, uint8_t g, uint8_t b, uint8_t hsv[3]);
-/* The signature (0 for none) of a pixel whose bytes in memory are c0, c1, c2. */
+/* The signature (0 for none) of a pixel whose bytes in memory are c0, c1, c2; 0 for invalid tables. */
 unsigned pyxy_classify(const pyxy_tables *tables, pyxy_channels channels, uint8_t c0, uint8_t c1, uint8_t c2);
 /* pyxy_hsv of n pixels (3 bytes each, in `channels` order) into out[3 * n]. */
 pyxy_result pyxy_hsv_row(const uint8_t *pixels, size_t n, pyxy_channels channels, uint8_t *out);
-/* pyxy_classify of n pixels into out[n]. */
+/* pyxy_classify of n pixels into out[n]; PYXY_E_ARGUMENT for invalid tables. */
 pyxy_result pyxy_classify_row(const pyxy_tables *tables, pyxy_channels channels, const uint8_t *pixels, size_t n,
                               uint8_t *out);
 
 /* ------------------------------------------------------------------ blobs */
 
-/* A connected blob of one signature. Coordinates are pixels of the whole frame. */
+/*
+ * A connected blob of one signature. Coordinates are pixels of the whole frame.
+ *
+ * Layout with PYXY_MOMENTS=1 (the host library), 64 bytes, aligned to 8:
+ *     offset  0 int64_t  sum_x, 8 sum_y, 16 sum_xx, 24 sum_yy, 32 sum_xy
+ *            40 uint32_t area, 44 first
+ *            48 uint16_t left, 50 top, 52 right, 54 bottom, 56 signature
+ *            58 int16_t  angle, then 4 bytes of padding
+ * RAW_BLOB_DTYPE in src/pyxy/_kernels/blobs.py mirrors it, so the numba
+ * kernel and this one write the same records; pyxy.native checks the size
+ * and every offset (pyxy_sizeof_blob, pyxy_blob_offset) when it loads the
+ * library. With PYXY_MOMENTS=0 the sums are left out (20 bytes).
+ */
 typedef struct pyxy_blob {
 #if PYXY_MOMENTS
     /* Sums over the blob's pixels (x, y = column, row): centroid = sum_x / area, ... */
-    uint64_t sum_x, sum_y, sum_xx, sum_yy, sum_xy;
+    int64_t sum_x, sum_y, sum_xx, sum_yy, sum_xy;
 #endif
     uint32_t area;                    /* pixels */
     uint32_t first;                   /* y * frame_width + x of the first pixel in raster order */
@@ -119,9 +157,16 @@ typedef struct pyxy_blob {
     int16_t angle;                    /* 0 from the kernel */
 } pyxy_blob;
 
+/* The fields of pyxy_blob in declaration order, for pyxy_blob_offset. */
+typedef enum pyxy_blob_field {
+    PYXY_FIELD_SUM_X = 0, PYXY_FIELD_SUM_Y, PYXY_FIELD_SUM_XX, PYXY_FIELD_SUM_YY, PYXY_FIELD_SUM_XY,
+    PYXY_FIELD_AREA, PYXY_FIELD_FIRST, PYXY_FIELD_LEFT, PYXY_FIELD_TOP, PYXY_FIELD_RIGHT, PYXY_FIELD_BOTTOM,
+    PYXY_FIELD_SIGNATURE, PYXY_FIELD_ANGLE, PYXY_BLOB_FIELDS
+} pyxy_blob_field;
+
 /* What to find, and where. pyxy_config_default fills in Pixy's defaults. */
 typedef struct pyxy_config {
-    const pyxy_tables *tables;
+    const pyxy_tables *tables; /* checked by pyxy_begin; must not change until pyxy_end */
     uint32_t min_area;     /* blobs with fewer pixels are not reported (Pixy's "Min block area"; default 20) */
     uint16_t min_run;      /* runs shorter than this are noise, dropped before assembly (>= 1; default 2) */
     uint16_t frame_width;  /* pixels per row of the frame, for the first-pixel raster index */
@@ -188,14 +233,6 @@ uint32_t pyxy_dropped(const pyxy_state *state);
 pyxy_result pyxy_find_blobs(pyxy_state *state, const pyxy_config *config, const uint8_t *frame, size_t row_stride,
                             unsigned rows, pyxy_blob *out, size_t capacity, size_t *count);
 
-/*
- * Blobs as Python's raw rows: 13 int64 per blob (signature, area, left,
- * top, right, bottom, sum_x, sum_y, sum_xx, sum_yy, sum_xy, first, angle),
- * the layout of pyxy._kernels.blobs. Sums are 0 without PYXY_MOMENTS.
- */
-#define PYXY_ROW_FIELDS 13
-void pyxy_blobs_to_rows(const pyxy_blob *blobs, size_t n, int64_t *rows);
-
 /* ------------------------------------------------------------------ blocks */
 
 /* What Pixy reports per object. */
@@ -246,6 +283,9 @@ pyxy_result pyxy_pixy2_encode_blocks(const pyxy_block *blocks, size_t n, uint8_t
 size_t pyxy_sizeof_state(void);
 size_t pyxy_sizeof_blob(void);
 size_t pyxy_sizeof_block(void);
+size_t pyxy_sizeof_tables(void);
+/* offsetof(pyxy_blob, field); (size_t)-1 for a field this build leaves out (the sums without moments) or no field. */
+size_t pyxy_blob_offset(unsigned field);
 /* The limits this library was built with. */
 unsigned pyxy_max_width(void);
 unsigned pyxy_max_runs(void);

@@ -45,6 +45,19 @@
 #define PYXY_MOMENTS 1
 #endif
 
+/*
+ * Pixels classified per pass. 0 (the default, for microcontrollers): one
+ * pixel at a time, straight from the row (the hue is computed only for a
+ * pixel some box accepts on saturation and value). N > 0 (the host
+ * library: N = 512): a row is classified N pixels at a time in separate
+ * loops over small buffers on the stack (about 7 N bytes), levels, then
+ * saturation and hue, then one loop per box, which a compiler vectorises.
+ * The signatures are the same either way.
+ */
+#ifndef PYXY_ROW_CHUNK
+#define PYXY_ROW_CHUNK 0
+#endif
+
 /* Unsigned type of slot numbers; must hold PYXY_MAX_OPEN. */
 #ifndef PYXY_INDEX_T
 #define PYXY_INDEX_T uint16_t

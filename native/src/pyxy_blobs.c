@@ -4,7 +4,9 @@
  * The algorithm of pyxy._kernels.blobs.find_band, so the blobs and the order
  * they finish in are the same as the numba kernel's:
  *
- *   row --pyxy_signature_of per pixel--> segments (maximal stretches of one signature)
+ *   row --pyxy_signature_of per pixel (PYXY_ROW_CHUNK = 0), or pyxy_classify_chunk
+ *       per chunk, eight equal signatures skipped at a time--> segments
+ *       (maximal stretches of one signature)
  *   segments --signature != 0, length >= min_run--> runs, as they end (add_run):
  *       join every blob of the previous row that the run touches (same
  *       signature, a shared column): union-find with path halving, the
@@ -17,12 +19,24 @@
  * 2 * PYXY_MAX_RUNS slots never run out, and each run's pixel sums are added
  * in closed form, so the per-pixel work is the classification and one compare.
  */
+#include <string.h>
+
 #include "pyxy_internal.h"
 
 /* Compile-time checks (a negative array size fails the build). */
 typedef char pyxy_check_index_type[(PYXY_MAX_OPEN < PYXY_INDEX_MAX) ? 1 : -1];
 typedef char pyxy_check_width[(PYXY_MAX_WIDTH >= 1 && PYXY_MAX_WIDTH <= 65535) ? 1 : -1];
 typedef char pyxy_check_runs[(PYXY_MAX_RUNS >= 1 && PYXY_MAX_RUNS <= 65535) ? 1 : -1];
+typedef char pyxy_check_chunk[(PYXY_ROW_CHUNK >= 0 && PYXY_ROW_CHUNK <= 4096) ? 1 : -1];
+#if PYXY_MOMENTS
+/* The layout RAW_BLOB_DTYPE (src/pyxy/_kernels/blobs.py) mirrors; pyxy.native checks it again at load time. */
+typedef char pyxy_check_blob_layout[(sizeof(pyxy_blob) == 64 && offsetof(pyxy_blob, sum_y) == 8 &&
+                                     offsetof(pyxy_blob, sum_xy) == 32 && offsetof(pyxy_blob, area) == 40 &&
+                                     offsetof(pyxy_blob, first) == 44 && offsetof(pyxy_blob, left) == 48 &&
+                                     offsetof(pyxy_blob, signature) == 56 && offsetof(pyxy_blob, angle) == 58)
+                                        ? 1
+                                        : -1];
+#endif
 
 #define PYXY_IDLE 0
 #define PYXY_RUNNING 1
@@ -108,6 +122,15 @@ static uint64_t pyxy_sum_squares(uint32_t n)
 }
 #endif
 
+#if PYXY_ROW_CHUNK > 0
+/* Bytes p[0..7] as a little-endian word (compilers make this one load on little-endian machines). */
+static inline uint64_t pyxy_load64(const uint8_t *p)
+{
+    return (uint64_t)p[0] | (uint64_t)p[1] << 8 | (uint64_t)p[2] << 16 | (uint64_t)p[3] << 24 |
+           (uint64_t)p[4] << 32 | (uint64_t)p[5] << 40 | (uint64_t)p[6] << 48 | (uint64_t)p[7] << 56;
+}
+#endif
+
 /* A kept run start..end of `signature` on row state->y. */
 static pyxy_result pyxy_add_run(pyxy_state *state, unsigned start, unsigned end, unsigned signature)
 {
@@ -179,14 +202,14 @@ static pyxy_result pyxy_add_run(pyxy_state *state, unsigned start, unsigned end,
     blob->bottom = (uint16_t)y;
 #if PYXY_MOMENTS
     {
-        /* Closed-form sums over x = start..end on row y. */
+        /* Closed-form sums over x = start..end on row y, in unsigned arithmetic (each fits int64). */
         const uint64_t sum_x = (uint64_t)(start + end) * n / 2;
         const uint64_t sum_xx = pyxy_sum_squares(end) - (start > 0 ? pyxy_sum_squares(start - 1) : 0);
-        blob->sum_x += sum_x;
-        blob->sum_y += (uint64_t)y * n;
-        blob->sum_xx += sum_xx;
-        blob->sum_yy += (uint64_t)y * y * n;
-        blob->sum_xy += (uint64_t)y * sum_x;
+        blob->sum_x += (int64_t)sum_x;
+        blob->sum_y += (int64_t)((uint64_t)y * n);
+        blob->sum_xx += (int64_t)sum_xx;
+        blob->sum_yy += (int64_t)((uint64_t)y * y * n);
+        blob->sum_xy += (int64_t)((uint64_t)y * sum_x);
     }
 #endif
     run = &state->runs[cur][n_cur];
@@ -262,7 +285,7 @@ pyxy_result pyxy_begin(pyxy_state *state, const pyxy_config *config, pyxy_blob *
         return pyxy_fail(state, PYXY_E_NULL);
     }
     if (config->min_run < 1 || config->x0 >= config->x1 || config->x1 > config->frame_width ||
-        (config->channels != PYXY_RGB && config->channels != PYXY_BGR)) {
+        (config->channels != PYXY_RGB && config->channels != PYXY_BGR) || !pyxy_tables_valid(config->tables)) {
         return pyxy_fail(state, PYXY_E_ARGUMENT);
     }
     if ((unsigned)(config->x1 - config->x0) > PYXY_MAX_WIDTH) {
@@ -288,8 +311,7 @@ pyxy_result pyxy_begin(pyxy_state *state, const pyxy_config *config, pyxy_blob *
 pyxy_result pyxy_push_row(pyxy_state *state, const uint8_t *row)
 {
     const pyxy_tables *tables;
-    const uint8_t *p;
-    unsigned x, x1, start, last, min_run, ri, bi;
+    unsigned x, x1, start, last, min_run;
     pyxy_result result;
 
     if (state == NULL) {
@@ -308,25 +330,84 @@ pyxy_result pyxy_push_row(pyxy_state *state, const uint8_t *row)
     x = state->config.x0;
     x1 = state->config.x1;
     min_run = state->config.min_run;
-    ri = state->config.channels == PYXY_BGR ? 2u : 0u; /* where red and blue sit in a pixel */
-    bi = 2u - ri;
-    p = row + 3u * x;
     start = x;
-    last = pyxy_signature_of(tables, p[ri], p[1], p[bi]);
-    for (++x, p += 3; x < x1; ++x, p += 3) {
-        unsigned sig = pyxy_signature_of(tables, p[ri], p[1], p[bi]);
-        /* Signature changes are rare along a row of a real image: this branch predicts well. */
-        if (sig != last) {
-            if (last != 0 && x - start >= min_run) {
-                result = pyxy_add_run(state, start, x - 1, last);
-                if (result != PYXY_OK) {
-                    return pyxy_fail(state, result);
+#if PYXY_ROW_CHUNK > 0
+    {
+        /*
+         * A chunk of signatures at a time, read as 8-pixel words (runs
+         * continue across chunks). A word XOR-ed with itself shifted by one
+         * pixel is 0 where all 8 pixels continue the one before: most words
+         * cost that one test, and in the others each boundary is found with
+         * bit arithmetic instead of a test per pixel.
+         */
+        const pyxy_channels channels = (pyxy_channels)state->config.channels;
+        const uint64_t low7 = UINT64_C(0x7f7f7f7f7f7f7f7f), high = UINT64_C(0x8080808080808080);
+        uint8_t classes[(PYXY_ROW_CHUNK + 7) / 8 * 8];
+        uint64_t carry = 0;
+        unsigned base;
+        last = 0;
+        for (base = x; base < x1; base += PYXY_ROW_CHUNK) {
+            const unsigned n = x1 - base < PYXY_ROW_CHUNK ? x1 - base : PYXY_ROW_CHUNK;
+            const unsigned n_words = (n + 7) / 8;
+            unsigned i;
+            pyxy_classify_chunk(tables, channels, row + 3u * base, n, classes);
+            for (i = n; i < 8 * n_words; ++i) {
+                classes[i] = classes[n - 1]; /* no boundary in the padding */
+            }
+            if (base == x) {
+                last = classes[0];
+                carry = last; /* pixel x0 continues "itself" */
+            }
+            for (i = 0; i < n_words; ++i) {
+                const uint64_t word = pyxy_load64(classes + 8 * i);
+                const uint64_t changed = word ^ (word << 8 | carry);
+                uint64_t flags;
+                carry = word >> 56;
+                if (changed == 0) {
+                    continue;
+                }
+                /* The high bit of each byte that differs from the byte before it. */
+                flags = (((changed & low7) + low7) | changed) & high;
+                while (flags != 0) {
+                    const uint64_t lowest = flags & (~flags + 1u);
+                    /* lowest = 0x80 << 8k, and (1 << 8k) * 0x0001020304050607 has k in its top byte */
+                    const unsigned k = (unsigned)(((lowest >> 7) * UINT64_C(0x0001020304050607)) >> 56);
+                    const unsigned at = base + 8 * i + k;
+                    if (last != 0 && at - start >= min_run) {
+                        result = pyxy_add_run(state, start, at - 1, last);
+                        if (result != PYXY_OK) {
+                            return pyxy_fail(state, result);
+                        }
+                    }
+                    start = at;
+                    last = (unsigned)(word >> (8 * k)) & 0xffu;
+                    flags ^= lowest;
                 }
             }
-            start = x;
-            last = sig;
         }
     }
+#else
+    {
+        const unsigned ri = state->config.channels == PYXY_BGR ? 2u : 0u; /* where red and blue sit in a pixel */
+        const unsigned bi = 2u - ri;
+        const uint8_t *p = row + 3u * x;
+        last = pyxy_signature_of(tables, p[ri], p[1], p[bi]);
+        for (++x, p += 3; x < x1; ++x, p += 3) {
+            unsigned sig = pyxy_signature_of(tables, p[ri], p[1], p[bi]);
+            /* Signature changes are rare along a row of a real image: this branch predicts well. */
+            if (sig != last) {
+                if (last != 0 && x - start >= min_run) {
+                    result = pyxy_add_run(state, start, x - 1, last);
+                    if (result != PYXY_OK) {
+                        return pyxy_fail(state, result);
+                    }
+                }
+                start = x;
+                last = sig;
+            }
+        }
+    }
+#endif
     if (last != 0 && x1 - start >= min_run) {
         result = pyxy_add_run(state, start, x1 - 1, last);
         if (result != PYXY_OK) {
@@ -386,31 +467,6 @@ pyxy_result pyxy_find_blobs(pyxy_state *state, const pyxy_config *config, const 
     return pyxy_end(state, count);
 }
 
-void pyxy_blobs_to_rows(const pyxy_blob *blobs, size_t n, int64_t *rows)
-{
-    size_t i;
-    for (i = 0; i < n; ++i, rows += PYXY_ROW_FIELDS) {
-        const pyxy_blob *b = &blobs[i];
-        rows[0] = b->signature;
-        rows[1] = b->area;
-        rows[2] = b->left;
-        rows[3] = b->top;
-        rows[4] = b->right;
-        rows[5] = b->bottom;
-#if PYXY_MOMENTS
-        rows[6] = (int64_t)b->sum_x;
-        rows[7] = (int64_t)b->sum_y;
-        rows[8] = (int64_t)b->sum_xx;
-        rows[9] = (int64_t)b->sum_yy;
-        rows[10] = (int64_t)b->sum_xy;
-#else
-        rows[6] = rows[7] = rows[8] = rows[9] = rows[10] = 0;
-#endif
-        rows[11] = b->first;
-        rows[12] = b->angle;
-    }
-}
-
 size_t pyxy_sizeof_state(void)
 {
     return sizeof(pyxy_state);
@@ -419,6 +475,42 @@ size_t pyxy_sizeof_state(void)
 size_t pyxy_sizeof_blob(void)
 {
     return sizeof(pyxy_blob);
+}
+
+size_t pyxy_blob_offset(unsigned field)
+{
+    switch (field) {
+#if PYXY_MOMENTS
+    case PYXY_FIELD_SUM_X:
+        return offsetof(pyxy_blob, sum_x);
+    case PYXY_FIELD_SUM_Y:
+        return offsetof(pyxy_blob, sum_y);
+    case PYXY_FIELD_SUM_XX:
+        return offsetof(pyxy_blob, sum_xx);
+    case PYXY_FIELD_SUM_YY:
+        return offsetof(pyxy_blob, sum_yy);
+    case PYXY_FIELD_SUM_XY:
+        return offsetof(pyxy_blob, sum_xy);
+#endif
+    case PYXY_FIELD_AREA:
+        return offsetof(pyxy_blob, area);
+    case PYXY_FIELD_FIRST:
+        return offsetof(pyxy_blob, first);
+    case PYXY_FIELD_LEFT:
+        return offsetof(pyxy_blob, left);
+    case PYXY_FIELD_TOP:
+        return offsetof(pyxy_blob, top);
+    case PYXY_FIELD_RIGHT:
+        return offsetof(pyxy_blob, right);
+    case PYXY_FIELD_BOTTOM:
+        return offsetof(pyxy_blob, bottom);
+    case PYXY_FIELD_SIGNATURE:
+        return offsetof(pyxy_blob, signature);
+    case PYXY_FIELD_ANGLE:
+        return offsetof(pyxy_blob, angle);
+    default:
+        return (size_t)-1;
+    }
 }
 
 unsigned pyxy_max_width(void)

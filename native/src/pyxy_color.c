@@ -1,5 +1,5 @@
 /*
- * pyxy_color.c: exact OpenCV HSV_FULL in integer arithmetic, and Pixy's bit-class tables.
+ * pyxy_color.c: exact OpenCV HSV_FULL in integer arithmetic, and classification by signature boxes.
  *
  * OpenCV's 8-bit RGB -> HSV_FULL is fixed-point arithmetic with 12-bit
  * division tables (pyxy.color.S_DIV and H_DIV), reproduced here exactly
@@ -15,9 +15,22 @@
  * always above -(256 << 12)) and 256 taken off again: the same floor, in
  * unsigned arithmetic.
  *
- * Classification rejects on saturation and value before it computes the
- * hue: most pixels of a frame belong to no signature.
+ * Classification by boxes: a pixel's signature is the slot of the first box
+ * (lowest slot first) with (uint8_t)(h - hue_min) <= hue_span, and the same
+ * for s and v. One pixel at a time (pyxy_signature_of) it tests saturation
+ * and value before it computes the hue; with PYXY_ROW_CHUNK > 0 a chunk of
+ * pixels goes through pyxy_classify_chunk's passes instead:
+ *
+ *   pixels --levels: v, d = v - min, hue numerator (no lookup, no branch)-->
+ *   --s = (d * S_DIV[v] + 2048) >> 12, h likewise (two lookups a pixel)-->
+ *   --one loop per box, highest slot first, each overwriting the pixels it
+ *     holds (so the lowest slot wins)--> signatures
+ *
+ * Each loop is a straight pass over small arrays, which a compiler turns
+ * into vector code; only the lookups stay scalar.
  */
+#include <string.h>
+
 #include "pyxy_internal.h"
 
 /* S_DIV[i] = round(255 * 4096 / i), S_DIV[0] = 0 (OpenCV's sdiv_table). */
@@ -92,58 +105,141 @@ const int32_t pyxy_h_div[256] = {
     705, 702, 699, 696, 694, 691, 688, 685,
 };
 
-/* LOWEST_BIT[m] = number (1..7) of the lowest set bit of m, 0 for m = 0. */
-const uint8_t pyxy_lowest_bit[128] = {
-    0, 1, 2, 1, 3, 1, 2, 1, 4, 1, 2, 1, 3, 1, 2, 1,
-    5, 1, 2, 1, 3, 1, 2, 1, 4, 1, 2, 1, 3, 1, 2, 1,
-    6, 1, 2, 1, 3, 1, 2, 1, 4, 1, 2, 1, 3, 1, 2, 1,
-    5, 1, 2, 1, 3, 1, 2, 1, 4, 1, 2, 1, 3, 1, 2, 1,
-    7, 1, 2, 1, 3, 1, 2, 1, 4, 1, 2, 1, 3, 1, 2, 1,
-    5, 1, 2, 1, 3, 1, 2, 1, 4, 1, 2, 1, 3, 1, 2, 1,
-    6, 1, 2, 1, 3, 1, 2, 1, 4, 1, 2, 1, 3, 1, 2, 1,
-    5, 1, 2, 1, 3, 1, 2, 1, 4, 1, 2, 1, 3, 1, 2, 1,
-};
+int pyxy_tables_valid(const pyxy_tables *tables)
+{
+    unsigned k, last = 0;
+    if (tables->count > PYXY_MAX_SIGNATURES) {
+        return 0;
+    }
+    for (k = 0; k < tables->count; ++k) {
+        const unsigned slot = tables->boxes[k].slot;
+        if (slot <= last || slot > PYXY_MAX_SIGNATURES) {
+            return 0;
+        }
+        last = slot;
+    }
+    return 1;
+}
 
 pyxy_result pyxy_tables_clear(pyxy_tables *tables)
 {
-    unsigned i;
     if (tables == NULL) {
         return PYXY_E_NULL;
     }
-    for (i = 0; i < 256; ++i) {
-        tables->hue[i] = 0;
-        tables->saturation[i] = 0;
-        tables->value[i] = 0;
-    }
+    memset(tables, 0, sizeof *tables);
     return PYXY_OK;
 }
 
 pyxy_result pyxy_tables_add(pyxy_tables *tables, unsigned slot, const pyxy_signature *sig)
 {
-    unsigned level;
-    uint8_t bit;
+    unsigned k, n;
+    pyxy_box box;
     if (tables == NULL || sig == NULL) {
         return PYXY_E_NULL;
     }
-    if (slot < 1 || slot > PYXY_MAX_SIGNATURES) {
+    if (slot < 1 || slot > PYXY_MAX_SIGNATURES || !pyxy_tables_valid(tables)) {
         return PYXY_E_ARGUMENT;
     }
-    bit = (uint8_t)(1u << (slot - 1));
-    for (level = 0; level < 256; ++level) {
-        int in_hue = sig->hue_min <= sig->hue_max ? (level >= sig->hue_min && level <= sig->hue_max)
-                                                  : (level >= sig->hue_min || level <= sig->hue_max);
-        if (in_hue) {
-            tables->hue[level] |= bit;
-        }
-        if (level >= sig->sat_min && level <= sig->sat_max) {
-            tables->saturation[level] |= bit;
-        }
-        if (level >= sig->val_min && level <= sig->val_max) {
-            tables->value[level] |= bit;
+    /* Take out the slot's old box, if any. */
+    for (k = n = 0; k < tables->count; ++k) {
+        if (tables->boxes[k].slot != slot) {
+            tables->boxes[n++] = tables->boxes[k];
         }
     }
+    tables->count = (uint8_t)n;
+    if (sig->sat_min > sig->sat_max || sig->val_min > sig->val_max) {
+        return PYXY_OK; /* an empty box accepts nothing */
+    }
+    box.slot = (uint8_t)slot;
+    box.hue_min = sig->hue_min;
+    box.hue_span = (uint8_t)(sig->hue_max - sig->hue_min);
+    box.sat_min = sig->sat_min;
+    box.sat_span = (uint8_t)(sig->sat_max - sig->sat_min);
+    box.val_min = sig->val_min;
+    box.val_span = (uint8_t)(sig->val_max - sig->val_min);
+    /* Insert it in slot order. */
+    for (k = n; k > 0 && tables->boxes[k - 1].slot > slot; --k) {
+        tables->boxes[k] = tables->boxes[k - 1];
+    }
+    tables->boxes[k] = box;
+    tables->count = (uint8_t)(n + 1);
     return PYXY_OK;
 }
+
+size_t pyxy_sizeof_tables(void)
+{
+    return sizeof(pyxy_tables);
+}
+
+#if PYXY_ROW_CHUNK > 0
+/*
+ * Pass 1 for one pixel: v, d and the hue numerator, with selects only (no
+ * branch, no lookup). A macro, so that each channel order gets a loop with
+ * constant offsets, which the compiler vectorises.
+ */
+#define PYXY_LEVELS(R, G, B)                                                     \
+    do {                                                                         \
+        const uint8_t r = (R), g = (G), b = (B);                                 \
+        const uint8_t hi = r > g ? r : g, lo = r < g ? r : g;                    \
+        const uint8_t v = b > hi ? b : hi, m = b < lo ? b : lo;                  \
+        const int16_t d = (int16_t)(v - m);                                      \
+        const int16_t from_r = (int16_t)(g - b);                                 \
+        const int16_t from_g = (int16_t)(b - r + 2 * d);                         \
+        const int16_t from_b = (int16_t)(r - g + 4 * d);                         \
+        v_out[x] = v;                                                            \
+        d_out[x] = (uint8_t)d;                                                   \
+        t_out[x] = v == r ? from_r : (v == g ? from_g : from_b);                 \
+    } while (0)
+
+static void pyxy_chunk_levels_rgb(const uint8_t *restrict p, unsigned n, uint8_t *restrict v_out,
+                                  uint8_t *restrict d_out, int16_t *restrict t_out)
+{
+    size_t x;
+    for (x = 0; x < n; ++x) {
+        PYXY_LEVELS(p[3 * x], p[3 * x + 1], p[3 * x + 2]);
+    }
+}
+
+static void pyxy_chunk_levels_bgr(const uint8_t *restrict p, unsigned n, uint8_t *restrict v_out,
+                                  uint8_t *restrict d_out, int16_t *restrict t_out)
+{
+    size_t x;
+    for (x = 0; x < n; ++x) {
+        PYXY_LEVELS(p[3 * x + 2], p[3 * x + 1], p[3 * x]);
+    }
+}
+
+void pyxy_classify_chunk(const pyxy_tables *tables, pyxy_channels channels, const uint8_t *pixels, unsigned n,
+                         uint8_t *out)
+{
+    uint8_t v[PYXY_ROW_CHUNK], d[PYXY_ROW_CHUNK], s[PYXY_ROW_CHUNK], h[PYXY_ROW_CHUNK];
+    int16_t t[PYXY_ROW_CHUNK];
+    size_t x;
+    unsigned k;
+    if (channels == PYXY_BGR) {
+        pyxy_chunk_levels_bgr(pixels, n, v, d, t);
+    } else {
+        pyxy_chunk_levels_rgb(pixels, n, v, d, t);
+    }
+    /* Pass 2: saturation and hue, with OpenCV's division tables (the hue as in pyxy_hue). */
+    for (x = 0; x < n; ++x) {
+        s[x] = (uint8_t)(((uint32_t)d[x] * (uint32_t)pyxy_s_div[v[x]] + 2048u) >> 12);
+        h[x] = (uint8_t)((uint32_t)((int32_t)t[x] * pyxy_h_div[d[x]] + (int32_t)(2048 + 1048576)) >> 12);
+    }
+    /* Pass 3: the boxes, highest slot first, each overwriting the pixels it holds. */
+    memset(out, 0, n);
+    for (k = tables->count; k-- > 0;) {
+        const pyxy_box box = tables->boxes[k];
+        for (x = 0; x < n; ++x) {
+            const uint8_t cur = out[x];
+            const int inside = ((uint8_t)(h[x] - box.hue_min) <= box.hue_span) &
+                               ((uint8_t)(s[x] - box.sat_min) <= box.sat_span) &
+                               ((uint8_t)(v[x] - box.val_min) <= box.val_span);
+            out[x] = inside ? box.slot : cur;
+        }
+    }
+}
+#endif
 
 void pyxy_hsv(uint8_t r, uint8_t g, uint8_t b, uint8_t hsv[3])
 {
@@ -164,7 +260,7 @@ void pyxy_hsv(uint8_t r, uint8_t g, uint8_t b, uint8_t hsv[3])
 
 unsigned pyxy_classify(const pyxy_tables *tables, pyxy_channels channels, uint8_t c0, uint8_t c1, uint8_t c2)
 {
-    if (tables == NULL) {
+    if (tables == NULL || !pyxy_tables_valid(tables)) {
         return 0;
     }
     return channels == PYXY_BGR ? pyxy_signature_of(tables, c2, c1, c0) : pyxy_signature_of(tables, c0, c1, c2);
@@ -193,8 +289,19 @@ pyxy_result pyxy_classify_row(const pyxy_tables *tables, pyxy_channels channels,
     if (tables == NULL || ((pixels == NULL || out == NULL) && n > 0)) {
         return PYXY_E_NULL;
     }
-    for (i = 0; i < n; ++i, pixels += 3) {
-        out[i] = (uint8_t)pyxy_classify(tables, channels, pixels[0], pixels[1], pixels[2]);
+    if (!pyxy_tables_valid(tables) || (channels != PYXY_RGB && channels != PYXY_BGR)) {
+        return PYXY_E_ARGUMENT;
     }
+#if PYXY_ROW_CHUNK > 0
+    for (i = 0; i < n; i += PYXY_ROW_CHUNK) {
+        const unsigned m = (unsigned)(n - i < PYXY_ROW_CHUNK ? n - i : PYXY_ROW_CHUNK);
+        pyxy_classify_chunk(tables, channels, pixels + 3 * i, m, out + i);
+    }
+#else
+    for (i = 0; i < n; ++i, pixels += 3) {
+        out[i] = (uint8_t)(channels == PYXY_BGR ? pyxy_signature_of(tables, pixels[2], pixels[1], pixels[0])
+                                                : pyxy_signature_of(tables, pixels[0], pixels[1], pixels[2]));
+    }
+#endif
     return PYXY_OK;
 }

@@ -2,7 +2,7 @@
  * pyxy_internal.h: what the pyxy C sources share and users do not call.
  *
  * The per-pixel classification lives here as a static inline function so
- * that the row loop of pyxy_blobs.c inlines it.
+ * that the row loop of pyxy_blobs.c inlines it (PYXY_ROW_CHUNK = 0).
  */
 #ifndef PYXY_INTERNAL_H
 #define PYXY_INTERNAL_H
@@ -12,8 +12,18 @@
 /* OpenCV's fixed-point division tables; see pyxy_color.c. */
 extern const int32_t pyxy_s_div[256];
 extern const int32_t pyxy_h_div[256];
-/* Number (1..7) of the lowest set bit of a 7-bit mask, 0 for none. */
-extern const uint8_t pyxy_lowest_bit[128];
+
+/* Whether `tables` can be used: count <= PYXY_MAX_SIGNATURES, slots 1..7 strictly increasing. */
+int pyxy_tables_valid(const pyxy_tables *tables);
+
+#if PYXY_ROW_CHUNK > 0
+/*
+ * Signatures of n (1..PYXY_ROW_CHUNK) packed pixels into out[0..n), in
+ * vectorisable passes (pyxy_color.c); `tables` must be valid.
+ */
+void pyxy_classify_chunk(const pyxy_tables *tables, pyxy_channels channels, const uint8_t *pixels, unsigned n,
+                         uint8_t *out);
+#endif
 
 /* HSV_FULL saturation from v = max and d = max - min. */
 static inline unsigned pyxy_saturation(unsigned v, unsigned d)
@@ -36,12 +46,19 @@ static inline unsigned pyxy_hue(unsigned r, unsigned g, unsigned b, unsigned v, 
     return ((uint32_t)(numerator * pyxy_h_div[d] + (int32_t)2048 + (int32_t)1048576) >> 12) & 255u;
 }
 
-/* The signature 0..7 of an RGB pixel. */
+/*
+ * The signature 0..7 of an RGB pixel: the slot of the first box that holds
+ * its levels. Saturation and value are tested first, so the hue is computed
+ * only for a pixel that some box accepts on both (most pixels of a frame
+ * belong to no signature).
+ */
 static inline unsigned pyxy_signature_of(const pyxy_tables *tables, unsigned r, unsigned g, unsigned b)
 {
+    const pyxy_box *box = tables->boxes;
+    const pyxy_box *const end = box + tables->count;
     unsigned v = r > g ? r : g;
     unsigned m = r < g ? r : g;
-    unsigned d, mask;
+    unsigned d, s, h = 256; /* 256: not computed yet */
     if (b > v) {
         v = b;
     }
@@ -49,12 +66,18 @@ static inline unsigned pyxy_signature_of(const pyxy_tables *tables, unsigned r, 
         m = b;
     }
     d = v - m;
-    mask = (unsigned)tables->saturation[pyxy_saturation(v, d)] & tables->value[v];
-    if (mask == 0) {
-        return 0;
+    s = pyxy_saturation(v, d);
+    for (; box < end; ++box) {
+        if ((uint8_t)(s - box->sat_min) <= box->sat_span && (uint8_t)(v - box->val_min) <= box->val_span) {
+            if (h > 255) {
+                h = pyxy_hue(r, g, b, v, d);
+            }
+            if ((uint8_t)(h - box->hue_min) <= box->hue_span) {
+                return box->slot;
+            }
+        }
     }
-    mask &= tables->hue[pyxy_hue(r, g, b, v, d)];
-    return pyxy_lowest_bit[mask & 0x7fu];
+    return 0;
 }
 
 /*

@@ -10,7 +10,7 @@ Data flow::
     sigs.json --pyxy.export_c--> pyxy_signatures.h (the tables the C tests use)
     colours --cv2.cvtColor(RGB2HSV_FULL)--> HSV_CASES
     frames (hand-drawn, random palettes, the astronaut photograph scaled down)
-      --pyxy._kernels.blobs.find_blobs (numba)--> expected raw rows, in order
+      --pyxy._kernels.blobs.find_blobs (numba)--> expected blob records (RAW_BLOB_DTYPE), in order
       --pyxy.pipeline.select_blocks-------------> expected blocks per (max_blocks, per-signature cap)
       --pyxy.protocol.pixy1.encode_frame / pixy2.encode(BlocksReply)--> expected wire bytes
 """
@@ -138,13 +138,39 @@ def c_ints(values: list[int], indent: str = "    ", per_line: int = 13) -> str:
     )
 
 
-def max_runs_per_row(frame: np.ndarray, table: np.ndarray, min_run: int, roi: tuple[int, int, int, int]) -> int:
+def numba_blobs(
+    frame: np.ndarray,
+    sigs: pyxy.SignatureSet,
+    channels: str,
+    min_run: int,
+    min_area: int,
+    roi: tuple[int, int, int, int],
+) -> np.ndarray:
+    """The numba kernel's blob records for ``frame``, in the order it finishes them."""
+    x0, x1, y0, y1 = roi
+    table = colour_table(sigs, channels)  # type: ignore[arg-type]
+    out = np.empty(kb.output_capacity(y1 - y0, x1 - x0, min_run, min_area), kb.RAW_BLOB_DTYPE)
+    work = np.empty(kb.work_size(x1 - x0, min_run), np.int64)
+    row_bytes = np.empty(kb.row_bytes_size(x1 - x0), np.uint8)
+    n = kb.find_blobs(frame, table.boxes, channels == "bgr", min_run, min_area, x0, x1, y0, y1, out, work, row_bytes)
+    return out[:n]
+
+
+def record_values(records: np.ndarray) -> list[int]:
+    """The records' fields in RAW_BLOB_DTYPE order (pyxy_blob's, ``pyxy_blob_field``), 13 per blob."""
+    names = records.dtype.names or ()
+    return [int(record[name]) for record in records for name in names]
+
+
+def max_runs_per_row(
+    frame: np.ndarray, sigs: pyxy.SignatureSet, channels: str, min_run: int, roi: tuple[int, int, int, int]
+) -> int:
     """The most kept runs on one row of the region (what PYXY_MAX_RUNS must hold)."""
     x0, x1, y0, y1 = roi
+    classes = pyxy.classify(frame, sigs, channels=channels)  # type: ignore[arg-type]
     most = 0
     for y in range(y0, y1):
-        px = frame[y, x0:x1].astype(np.int64)
-        sig = table[px[:, 0] << 16 | px[:, 1] << 8 | px[:, 2]]
+        sig = classes[y, x0:x1]
         runs, start = 0, 0
         for x in range(1, len(sig) + 1):
             if x == len(sig) or sig[x] != sig[start]:
@@ -182,16 +208,14 @@ def build() -> tuple[str, str]:
         h, w = frame.shape[:2]
         roi = opts.get("roi", (0, w, 0, h))
         x0, x1, y0, y1 = roi  # type: ignore[misc]
-        table = colour_table(sigs, channels).table  # type: ignore[arg-type]
-        raw = np.empty((kb.output_capacity(y1 - y0, x1 - x0, min_run, min_area), kb.N_FIELDS), np.int64)
-        n = kb.find_blobs(frame, table, min_run, min_area, x0, x1, y0, y1, raw)
-        raw = raw[:n]
+        raw = numba_blobs(frame, sigs, channels, min_run, min_area, (x0, x1, y0, y1))
+        n = len(raw)
         parts.append(f"/* frame {index}: {name} */")
         parts.append(f"static const uint8_t FRAME_{index}[] = {{")
         parts.append(c_bytes(frame))
         parts.append("};")
-        parts.append(f"static const int64_t ROWS_{index}[] = {{")
-        parts.append(c_ints(raw.ravel().tolist()))
+        parts.append(f"static const int64_t BLOBS_{index}[] = {{")
+        parts.append(c_ints(record_values(raw)))
         parts.append("};")
         selections = []
         for k, (max_blocks, per_sig) in enumerate(SELECTIONS):
@@ -218,7 +242,7 @@ def build() -> tuple[str, str]:
             wire.append((f"PIXY2_{index}_{k}", len(data)))
         cases.append(
             (name, index, w, h, channels, min_run, min_area, (x0, x1, y0, y1), n,
-             max_runs_per_row(frame, table, min_run, (x0, x1, y0, y1)), selections, wire)
+             max_runs_per_row(frame, sigs, channels, min_run, (x0, x1, y0, y1)), selections, wire)
         )  # fmt: skip
         parts.append("")
     parts += [
@@ -232,8 +256,8 @@ def build() -> tuple[str, str]:
         "    const char *name;",
         "    const uint8_t *pixels;",
         "    unsigned width, height, channels, min_run, min_area, x0, x1, y0, y1;",
-        "    size_t count;              /* raw rows, 13 int64 each */",
-        "    const int64_t *rows;",
+        "    size_t count;              /* blobs the numba kernel finds, in its order */",
+        "    const int64_t *blobs;      /* their fields in pyxy_blob order (pyxy_blob_field), 13 each */",
         "    unsigned max_runs;         /* the most kept runs on a row: PYXY_MAX_RUNS needed */",
         f"    selection_case selections[{len(SELECTIONS)}];",
         "    const uint8_t *pixy1_uart, *pixy1_spi; /* the first 20 blocks */",
@@ -258,7 +282,7 @@ def build() -> tuple[str, str]:
         pixy2_lengths = ", ".join(str(length) for _, length in wire[2:])
         parts += [
             f'    {{"{name}", FRAME_{index}, {w}, {h}, {int(channels == "bgr")}, {min_run}, {min_area},',
-            f"     {roi[0]}, {roi[1]}, {roi[2]}, {roi[3]}, {n}, ROWS_{index}, {most},",
+            f"     {roi[0]}, {roi[1]}, {roi[2]}, {roi[3]}, {n}, BLOBS_{index}, {most},",
             f"     {{{sel}}},",
             f"     {wire[0][0]}, {wire[1][0]}, {wire[0][1]}, {{{pixy2_names}}}, {{{pixy2_lengths}}}}},",
         ]

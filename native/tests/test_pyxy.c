@@ -3,7 +3,8 @@
  *
  * The tables come from the Python pyxy (vectors.h, written by make_vectors.py;
  * pyxy_signatures.h, written by `pyxy export-c`): colours with their cv2 HSV,
- * frames with the raw blob rows the numba kernel finds, the blocks Python's
+ * the signature boxes, frames with the blob records the numba kernel finds
+ * (field by field, in its order), the blocks Python's
  * selection reports and the bytes Python's codecs send. Each frame is run
  * whole and row by row, with a blob array too small for it, and (built with
  * small limits, see the Makefile) with limits it exceeds, which must give an
@@ -33,6 +34,10 @@ static unsigned passed, failed;
     } while (0)
 
 #define COUNT(array) (sizeof(array) / sizeof((array)[0]))
+/* Every COLOUR_STEP-th of the 2^24 colours is classified (the sanitized build: 7, as it is slow). */
+#ifndef COLOUR_STEP
+#define COLOUR_STEP 1
+#endif
 #define MAX_BLOBS 400
 
 static pyxy_state state; /* static: it is large with the host's limits */
@@ -53,16 +58,6 @@ static void test_division_tables(void)
               (long)pyxy_s_div[i]);
         CHECK(pyxy_h_div[i] == (int32_t)((2u * 256u * 4096u + 6u * i) / (12u * i)), "H_DIV[%u] = %ld", (unsigned)i,
               (long)pyxy_h_div[i]);
-    }
-    for (i = 0; i < 128; ++i) {
-        unsigned expect = 0;
-        unsigned bit;
-        for (bit = 0; bit < 7 && expect == 0; ++bit) {
-            if (i & (1u << bit)) {
-                expect = bit + 1;
-            }
-        }
-        CHECK(pyxy_lowest_bit[i] == expect, "lowest bit of %u", (unsigned)i);
     }
 }
 
@@ -85,29 +80,120 @@ static void test_hsv(void)
     CHECK(pyxy_hsv_row(NULL, 0, PYXY_RGB, NULL) == PYXY_OK, "no pixels");
 }
 
+/* The lowest slot of sigs[1..7] (used[slot] set) whose thresholds hold hsv, written from the thresholds. */
+static unsigned by_thresholds(const pyxy_signature *sigs, const int *used, const uint8_t hsv[3])
+{
+    unsigned slot;
+    for (slot = 1; slot <= PYXY_MAX_SIGNATURES; ++slot) {
+        const pyxy_signature *t = &sigs[slot - 1];
+        const int in_hue = t->hue_min <= t->hue_max ? hsv[0] >= t->hue_min && hsv[0] <= t->hue_max
+                                                    : hsv[0] >= t->hue_min || hsv[0] <= t->hue_max;
+        if (used[slot] && in_hue && hsv[1] >= t->sat_min && hsv[1] <= t->sat_max && hsv[2] >= t->val_min &&
+            hsv[2] <= t->val_max) {
+            return slot;
+        }
+    }
+    return 0;
+}
+
+/*
+ * Every colour (every COLOUR_STEP-th): pyxy_classify, one pixel at a time,
+ * and pyxy_classify_row (chunks when PYXY_ROW_CHUNK > 0) give the slot the thresholds give.
+ */
+static void test_every_colour(const pyxy_tables *tables, const pyxy_signature *sigs, const int *used,
+                              const char *what)
+{
+    const uint32_t step = COLOUR_STEP;
+    static uint8_t pixels[3 * 4096], classes[4096];
+    uint32_t c = 0, bad = 0, n;
+    unsigned i;
+    while (c < (1u << 24)) {
+        for (n = 0; n < 4096 && c < (1u << 24); ++n, c += step) {
+            pixels[3 * n] = (uint8_t)(c >> 16);
+            pixels[3 * n + 1] = (uint8_t)(c >> 8);
+            pixels[3 * n + 2] = (uint8_t)c;
+        }
+        if (pyxy_classify_row(tables, PYXY_RGB, pixels, n, classes) != PYXY_OK) {
+            ++bad;
+            break;
+        }
+        for (i = 0; i < n; ++i) {
+            uint8_t hsv[3];
+            const unsigned expect = (pyxy_hsv(pixels[3 * i], pixels[3 * i + 1], pixels[3 * i + 2], hsv),
+                                     by_thresholds(sigs, used, hsv));
+            bad += classes[i] != expect;
+            bad += pyxy_classify(tables, PYXY_RGB, pixels[3 * i], pixels[3 * i + 1], pixels[3 * i + 2]) != expect;
+            /* the same pixel in BGR order */
+            bad += pyxy_classify(tables, PYXY_BGR, pixels[3 * i + 2], pixels[3 * i + 1], pixels[3 * i]) != expect;
+        }
+    }
+    CHECK(bad == 0, "%s: %u colours classified unlike their thresholds", what, (unsigned)bad);
+}
+
 static void test_tables(void)
 {
-    pyxy_tables tables;
+    static const pyxy_signature any = {0, 255, 0, 255, 0, 255};
+    static const pyxy_signature wrap = {250, 5, 10, 200, 20, 240};
+    static const pyxy_signature no_saturation = {0, 255, 9, 8, 0, 255};
+    pyxy_signature sigs[PYXY_MAX_SIGNATURES];
+    int used[PYXY_MAX_SIGNATURES + 1] = {0};
+    pyxy_tables tables, bad;
     unsigned slot;
-    pyxy_signature any = {0, 255, 0, 255, 0, 255};
-    CHECK(pyxy_tables_clear(&tables) == PYXY_OK, "clear");
+    CHECK(pyxy_tables_clear(&tables) == PYXY_OK && tables.count == 0, "clear");
     for (slot = 1; slot <= PYXY_MAX_SIGNATURES; ++slot) {
         if (PYXY_SIGNATURE_MASK & (1u << (slot - 1))) {
             CHECK(pyxy_tables_add(&tables, slot, &PYXY_SIGNATURES[slot - 1]) == PYXY_OK, "add slot %u", slot);
+            used[slot] = 1;
         }
     }
-    /* pyxy_tables_add on the exported thresholds gives the exported (Python) tables */
+    /* pyxy_tables_add on the exported thresholds gives the exported (Python) boxes, byte for byte */
     CHECK(memcmp(&tables, &PYXY_SIGNATURE_TABLES, sizeof tables) == 0, "tables differ from pyxy export-c's");
+    CHECK(sizeof(pyxy_box) == 7 && sizeof(pyxy_tables) == 1 + 7 * PYXY_MAX_SIGNATURES, "box layout");
+    test_every_colour(&tables, PYXY_SIGNATURES, used, "sigs.json");
+
+    /* argument errors; invalid tables are refused, never read past their boxes */
     CHECK(pyxy_tables_add(&tables, 0, &any) == PYXY_E_ARGUMENT, "slot 0");
     CHECK(pyxy_tables_add(&tables, 8, &any) == PYXY_E_ARGUMENT, "slot 8");
     CHECK(pyxy_tables_add(NULL, 1, &any) == PYXY_E_NULL, "NULL tables");
     CHECK(pyxy_tables_add(&tables, 1, NULL) == PYXY_E_NULL, "NULL signature");
     CHECK(pyxy_tables_clear(NULL) == PYXY_E_NULL, "clear NULL");
-    /* lowest slot wins an overlap; a colour in no signature is 0 */
+    bad = tables;
+    bad.count = PYXY_MAX_SIGNATURES + 1;
+    CHECK(pyxy_tables_add(&bad, 1, &any) == PYXY_E_ARGUMENT, "count 8");
+    CHECK(pyxy_classify_row(&bad, PYXY_RGB, wire, 1, wire + 3) == PYXY_E_ARGUMENT, "classify_row count 8");
+    CHECK(pyxy_classify(&bad, PYXY_RGB, 10, 20, 30) == 0, "classify count 8");
+    bad = tables;
+    bad.boxes[1].slot = bad.boxes[0].slot;
+    CHECK(pyxy_tables_add(&bad, 1, &any) == PYXY_E_ARGUMENT, "slots not increasing");
+    bad.boxes[1].slot = 0;
+    CHECK(pyxy_classify_row(&bad, PYXY_RGB, wire, 1, wire + 3) == PYXY_E_ARGUMENT, "slot 0 in the tables");
+    CHECK(pyxy_classify_row(&tables, (pyxy_channels)2, wire, 1, wire + 3) == PYXY_E_ARGUMENT, "channels 2");
+    CHECK(pyxy_classify_row(&tables, PYXY_RGB, NULL, 1, wire) == PYXY_E_NULL, "classify_row NULL");
+    CHECK(pyxy_classify_row(&tables, PYXY_RGB, NULL, 0, NULL) == PYXY_OK, "classify_row nothing");
+
+    /* boxes stay in slot order whatever order they are added in; adding a slot again replaces its box */
     pyxy_tables_clear(&tables);
-    pyxy_tables_add(&tables, 3, &any);
+    pyxy_tables_add(&tables, 5, &wrap);
     pyxy_tables_add(&tables, 2, &any);
-    CHECK(pyxy_classify(&tables, PYXY_RGB, 10, 20, 30) == 2, "overlap");
+    pyxy_tables_add(&tables, 7, &any);
+    pyxy_tables_add(&tables, 2, &wrap);
+    CHECK(tables.count == 3 && tables.boxes[0].slot == 2 && tables.boxes[1].slot == 5 && tables.boxes[2].slot == 7,
+          "slot order");
+    CHECK(tables.boxes[0].hue_min == 250 && tables.boxes[0].hue_span == 11 && tables.boxes[0].sat_min == 10 &&
+              tables.boxes[0].sat_span == 190 && tables.boxes[0].val_min == 20 && tables.boxes[0].val_span == 220,
+          "box of a wrapping hue");
+    /* the lowest slot wins an overlap; a colour in no signature is 0 */
+    CHECK(pyxy_classify(&tables, PYXY_RGB, 200, 60, 70) == 2, "red: slot 2 (and 5, 7)");
+    CHECK(pyxy_classify(&tables, PYXY_RGB, 200, 20, 30) == 7, "red, too saturated for 2 and 5: slot 7");
+    CHECK(pyxy_classify(&tables, PYXY_RGB, 20, 200, 30) == 7, "green: slot 7 only");
+    /* an empty saturation interval accepts nothing and takes the slot's box away */
+    pyxy_tables_add(&tables, 7, &no_saturation);
+    CHECK(tables.count == 2 && pyxy_classify(&tables, PYXY_RGB, 20, 200, 30) == 0, "empty box");
+    memset(sigs, 0, sizeof sigs);
+    memset(used, 0, sizeof used);
+    sigs[1] = sigs[4] = wrap;
+    used[2] = used[5] = 1;
+    test_every_colour(&tables, sigs, used, "wrapping hue, two slots");
     pyxy_tables_clear(&tables);
     CHECK(pyxy_classify(&tables, PYXY_RGB, 10, 20, 30) == 0, "nothing");
     CHECK(pyxy_classify(NULL, PYXY_RGB, 10, 20, 30) == 0, "NULL tables classify");
@@ -138,22 +224,61 @@ static pyxy_result expected_result(const frame_case *c)
     return PYXY_OK;
 }
 
-static int rows_equal(const frame_case *c, const pyxy_blob *found, size_t n)
+/* Field `field` (pyxy_blob_field) of a blob, as the vectors hold it. */
+static int64_t blob_field(const pyxy_blob *b, unsigned field)
 {
-    int64_t row[PYXY_ROW_FIELDS];
-    size_t i, f;
+    switch (field) {
+#if PYXY_MOMENTS
+    case PYXY_FIELD_SUM_X:
+        return b->sum_x;
+    case PYXY_FIELD_SUM_Y:
+        return b->sum_y;
+    case PYXY_FIELD_SUM_XX:
+        return b->sum_xx;
+    case PYXY_FIELD_SUM_YY:
+        return b->sum_yy;
+    case PYXY_FIELD_SUM_XY:
+        return b->sum_xy;
+#endif
+    case PYXY_FIELD_AREA:
+        return b->area;
+    case PYXY_FIELD_FIRST:
+        return b->first;
+    case PYXY_FIELD_LEFT:
+        return b->left;
+    case PYXY_FIELD_TOP:
+        return b->top;
+    case PYXY_FIELD_RIGHT:
+        return b->right;
+    case PYXY_FIELD_BOTTOM:
+        return b->bottom;
+    case PYXY_FIELD_SIGNATURE:
+        return b->signature;
+    case PYXY_FIELD_ANGLE:
+        return b->angle;
+    default:
+        return -1;
+    }
+}
+
+/* The blobs found are the numba kernel's records, field by field, in its order. */
+static int blobs_equal(const frame_case *c, const pyxy_blob *found, size_t n)
+{
+    size_t i;
+    unsigned f;
     if (n != c->count) {
+        printf("  %u blobs, expected %u\n", (unsigned)n, (unsigned)c->count);
         return 0;
     }
     for (i = 0; i < n; ++i) {
-        pyxy_blobs_to_rows(&found[i], 1, row);
-        for (f = 0; f < PYXY_ROW_FIELDS; ++f) {
-            if (!PYXY_MOMENTS && f >= 6 && f <= 10) {
+        for (f = 0; f < PYXY_BLOB_FIELDS; ++f) {
+            const int64_t expect = c->blobs[i * PYXY_BLOB_FIELDS + f];
+            if (!PYXY_MOMENTS && f <= PYXY_FIELD_SUM_XY) {
                 continue; /* no pixel sums in this build */
             }
-            if (row[f] != c->rows[i * PYXY_ROW_FIELDS + f]) {
-                printf("  blob %u field %u: %lld, expected %lld\n", (unsigned)i, (unsigned)f, (long long)row[f],
-                       (long long)c->rows[i * PYXY_ROW_FIELDS + f]);
+            if (blob_field(&found[i], f) != expect) {
+                printf("  blob %u field %u: %lld, expected %lld\n", (unsigned)i, f,
+                       (long long)blob_field(&found[i], f), (long long)expect);
                 return 0;
             }
         }
@@ -200,7 +325,7 @@ static void test_frame(const frame_case *c)
         CHECK(pyxy_push_row(&state, c->pixels) == expect || expect == PYXY_E_WIDTH, "%s: sticky", c->name);
         return;
     }
-    CHECK(rows_equal(c, blobs, n), "%s: raw rows differ from the numba kernel's", c->name);
+    CHECK(blobs_equal(c, blobs, n), "%s: blobs differ from the numba kernel's records", c->name);
 
     /* Row by row. */
     CHECK(pyxy_begin(&state, &config, blobs, MAX_BLOBS) == PYXY_OK, "%s: begin", c->name);
@@ -208,7 +333,7 @@ static void test_frame(const frame_case *c)
         CHECK(pyxy_push_row(&state, c->pixels + y * stride) == PYXY_OK, "%s: row %u", c->name, y);
     }
     CHECK(pyxy_end(&state, &n) == PYXY_OK, "%s: end", c->name);
-    CHECK(rows_equal(c, blobs, n), "%s: streamed rows differ", c->name);
+    CHECK(blobs_equal(c, blobs, n), "%s: streamed blobs differ", c->name);
     CHECK(pyxy_end(&state, &m) == PYXY_E_STATE && m == 0, "%s: end twice", c->name);
     CHECK(pyxy_push_row(&state, c->pixels) == PYXY_E_STATE, "%s: push after end", c->name);
 
@@ -298,6 +423,13 @@ static void test_errors(void)
     bad = config;
     bad.tables = NULL;
     CHECK(pyxy_begin(&state, &bad, blobs, 1) == PYXY_E_NULL, "NULL tables");
+    {
+        pyxy_tables broken = PYXY_SIGNATURE_TABLES;
+        broken.count = 200;
+        bad = config;
+        bad.tables = &broken;
+        CHECK(pyxy_begin(&state, &bad, blobs, 1) == PYXY_E_ARGUMENT, "tables with 200 boxes");
+    }
     CHECK(pyxy_begin(&state, &config, NULL, 1) == PYXY_E_NULL, "NULL blobs with capacity");
     CHECK(pyxy_begin(NULL, &config, blobs, 1) == PYXY_E_NULL, "NULL state");
     CHECK(pyxy_begin(&state, NULL, blobs, 1) == PYXY_E_NULL, "NULL config");
@@ -413,16 +545,29 @@ static void test_wire_captures(void)
 
 static void test_sizes(void)
 {
+    unsigned f;
     CHECK(pyxy_sizeof_state() == sizeof(pyxy_state), "state size");
-    CHECK(pyxy_sizeof_blob() == sizeof(pyxy_blob) && pyxy_sizeof_block() == sizeof(pyxy_block), "struct sizes");
+    CHECK(pyxy_sizeof_blob() == sizeof(pyxy_blob) && pyxy_sizeof_block() == sizeof(pyxy_block) &&
+              pyxy_sizeof_tables() == sizeof(pyxy_tables),
+          "struct sizes");
+    /* RAW_BLOB_DTYPE's offsets (src/pyxy/_kernels/blobs.py), or no field without moments */
+    for (f = 0; f < PYXY_BLOB_FIELDS; ++f) {
+        static const size_t offsets[PYXY_BLOB_FIELDS] = {0, 8, 16, 24, 32, 40, 44, 48, 50, 52, 54, 56, 58};
+        const size_t expect = PYXY_MOMENTS ? offsets[f] : f <= PYXY_FIELD_SUM_XY ? (size_t)-1 : offsets[f] - 40;
+        CHECK(pyxy_blob_offset(f) == expect, "offset of field %u: %u", f, (unsigned)pyxy_blob_offset(f));
+    }
+    CHECK(pyxy_blob_offset(PYXY_BLOB_FIELDS) == (size_t)-1, "no field 13");
+    CHECK(!PYXY_MOMENTS || sizeof(pyxy_blob) == 64, "blob size with moments");
     CHECK(pyxy_max_width() == PYXY_MAX_WIDTH && pyxy_max_runs() == PYXY_MAX_RUNS && pyxy_max_open() == PYXY_MAX_OPEN,
           "limits");
 }
 
 int main(void)
 {
-    printf("pyxy C tests: PYXY_MAX_WIDTH %u, PYXY_MAX_RUNS %u, PYXY_MOMENTS %d, sizeof(pyxy_state) %u bytes\n",
-           (unsigned)PYXY_MAX_WIDTH, (unsigned)PYXY_MAX_RUNS, PYXY_MOMENTS, (unsigned)sizeof(pyxy_state));
+    printf("pyxy C tests: PYXY_MAX_WIDTH %u, PYXY_MAX_RUNS %u, PYXY_MOMENTS %d, PYXY_ROW_CHUNK %d, "
+           "sizeof(pyxy_state) %u bytes\n",
+           (unsigned)PYXY_MAX_WIDTH, (unsigned)PYXY_MAX_RUNS, PYXY_MOMENTS, PYXY_ROW_CHUNK,
+           (unsigned)sizeof(pyxy_state));
     test_division_tables();
     test_hsv();
     test_tables();

@@ -47,3 +47,9 @@ for moments in 1 0; do
     line="$line $($size "$out/ram_probe.o" | awk 'NR == 2 { print $3 }') |"
 done
 echo "$line"
+# The classification tables (one box per signature): the same with or without moments.
+printf '#include "pyxy.h"\npyxy_tables pyxy_ram_probe;\n' > "$probe"
+# shellcheck disable=SC2086
+$cc $cflags -c "$probe" -o "$out/ram_probe.o"
+bytes=$($size "$out/ram_probe.o" | awk 'NR == 2 { print $3 }')
+echo "| pyxy_tables | 7 signatures | $bytes | $bytes |"

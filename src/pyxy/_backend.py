@@ -7,9 +7,10 @@ Data flow::
     Pipeline._find --backend() == "native"--> native_find_blobs --> pyxy.native.find_blobs
                    --otherwise--------------> pyxy._kernels.blobs (numba)
 
-Both kernels write the same raw blob rows in the same order; everything
-after them (colour codes, selection, Blocks) is shared Python code, so a
-Pipeline gives identical Blocks on either backend. The native backend runs
+Both kernels write the same blob records (``pyxy.RAW_BLOB_DTYPE``, the C
+kernel's ``struct pyxy_blob``) in the same order; everything after them
+(colour codes, selection, Blocks) is shared Python code, so a Pipeline
+gives identical Blocks on either backend. The native backend runs
 one pass per frame: ``Pipeline(threads=N)`` bands are a numba feature, and
 the native backend ignores them (the blocks are the same).
 
@@ -131,6 +132,6 @@ def native_find_blobs(
     y1: int,
     out: np.ndarray,
 ) -> int:
-    """``pyxy._kernels.blobs.find_blobs`` on the native backend: the same rows in ``out``; returns how many."""
+    """``pyxy._kernels.blobs.find_blobs`` on the native backend: the same records in ``out``; returns how many."""
     tables = native.tables_for(colour_table, signatures)
     return native.find_blobs(frame, tables, min_run, min_area, x0, x1, y0, y1, out)

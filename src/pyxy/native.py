@@ -7,20 +7,24 @@ never fails; :func:`load` (and every function here) raises
 
 Data flow (the same contract as ``pyxy._kernels.blobs.find_blobs``)::
 
-    SignatureSet --class_tables (C: pyxy_tables_add on each effective box)--> uint8[3, 256]
-    frame H x W x 3 uint8 --find_blobs--> pyxy_find_blobs: HSV per pixel in
-        integer arithmetic, runs, 4-connected blobs (C, one row at a time)
-        --> pyxy_blob structs --pyxy_blobs_to_rows--> int64[n, N_FIELDS] raw rows
-    raw rows --> the shared Python colour-code and selection code --> Blocks
+    SignatureSet --build_tables (C: pyxy_tables_add on each effective box)--> Tables
+        (struct pyxy_tables: one box per enabled slot, in slot order; the
+        boxes equal pyxy.color.signature_boxes)
+    frame H x W x 3 uint8 --find_blobs--> pyxy_find_blobs: exact HSV in
+        integer arithmetic, the first box that holds it, runs, 4-connected
+        blobs (C, one row at a time)
+        --> struct pyxy_blob records, written straight into a RAW_BLOB_DTYPE array
+    blob records --> the shared Python colour-code and selection code --> Blocks
 
 So the C code duplicates only the kernel: the Blocks a Pipeline reports are
-made by the same Python code whichever backend found the blobs, and the raw
-rows are identical, in the same order, to the numba kernel's.
+made by the same Python code whichever backend found the blobs, and the
+records are identical, in the same order, to the numba kernel's.
 
 Every C function gets declared ``argtypes`` (``numpy.ctypeslib.ndpointer``
 for arrays, so a wrong dtype, rank or layout raises ``ctypes.ArgumentError``
 instead of reaching C) and ``restype``; struct sizes are checked against the
-library's own ``sizeof`` at load time. The library is built for frames up to
+library's own ``sizeof`` at load time, and ``struct pyxy_blob``'s field
+offsets against :data:`~pyxy.RAW_BLOB_DTYPE`'s. The library is built for frames up to
 :func:`max_width` pixels wide. C calls release the GIL, and each thread gets
 its own state and blob buffer, so threads may share a Pipeline.
 
@@ -35,7 +39,7 @@ import ctypes
 import os
 import threading
 import weakref
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal
 
@@ -43,8 +47,9 @@ import numpy as np
 from numpy.ctypeslib import ndpointer
 
 from pyxy._kernels.blobs import RAW_BLOB_DTYPE
-from pyxy.blocks import Block
 from pyxy._validate import describe
+from pyxy.blocks import Block
+from pyxy.color import BOX_FIELDS
 from pyxy.errors import FrameError, ParameterError, ProtocolError, PyxyError
 
 if TYPE_CHECKING:
@@ -55,9 +60,11 @@ __all__ = [
     "BLOB_DTYPE",
     "LIBRARY_ENV",
     "NativeLibraryError",
+    "NativeTables",
     "Stream",
+    "Tables",
     "available",
-    "class_tables",
+    "build_tables",
     "classify",
     "encode_pixy1_frame",
     "encode_pixy2_blocks",
@@ -93,14 +100,31 @@ _CHANNELS = {"rgb": 0, "bgr": 1}
 _LINKS = {"uart": 0, "i2c": 1, "spi": 2}
 _NO_LIMIT = ctypes.c_size_t(-1).value
 _MAX_COORDINATE = 65535
+_MAX_SIGNATURES = 7  # PYXY_MAX_SIGNATURES
 
 
 class NativeLibraryError(PyxyError, OSError):
     """The C library (``libpyxy.so``) is not built, not loadable, or not the one this module expects."""
 
 
-class _Tables(ctypes.Structure):
-    _fields_ = [("hue", ctypes.c_uint8 * 256), ("saturation", ctypes.c_uint8 * 256), ("value", ctypes.c_uint8 * 256)]
+class _Box(ctypes.Structure):
+    _fields_ = [(name, ctypes.c_uint8) for name in BOX_FIELDS]
+
+
+class Tables(ctypes.Structure):
+    """C's ``struct pyxy_tables``: ``count`` boxes (``struct pyxy_box``) of the enabled signatures, lowest slot first.
+
+    Build one with :func:`build_tables`; :attr:`boxes` reads them back as
+    ``uint8[count, 7]`` rows, the layout of :func:`pyxy.color.signature_boxes`.
+    """
+
+    _fields_ = [("count", ctypes.c_uint8), ("_boxes", _Box * _MAX_SIGNATURES)]
+
+    @property
+    def boxes(self) -> np.ndarray:
+        """The boxes in use: ``uint8[count, 7]`` rows as :data:`pyxy.color.BOX_FIELDS`."""
+        rows = np.frombuffer(bytes(self._boxes), np.uint8).reshape(_MAX_SIGNATURES, len(BOX_FIELDS))
+        return rows[: min(self.count, _MAX_SIGNATURES)].copy()
 
 
 class _Signature(ctypes.Structure):
@@ -121,12 +145,14 @@ class _Config(ctypes.Structure):
 
 
 class _Blob(ctypes.Structure):
+    """``struct pyxy_blob`` (PYXY_MOMENTS=1): RAW_BLOB_DTYPE's fields, in its order."""
+
     _fields_ = [
-        ("sum_x", ctypes.c_uint64),
-        ("sum_y", ctypes.c_uint64),
-        ("sum_xx", ctypes.c_uint64),
-        ("sum_yy", ctypes.c_uint64),
-        ("sum_xy", ctypes.c_uint64),
+        ("sum_x", ctypes.c_int64),
+        ("sum_y", ctypes.c_int64),
+        ("sum_xx", ctypes.c_int64),
+        ("sum_yy", ctypes.c_int64),
+        ("sum_xy", ctypes.c_int64),
         ("area", ctypes.c_uint32),
         ("first", ctypes.c_uint32),
         ("left", ctypes.c_uint16),
@@ -152,17 +178,31 @@ class _Block(ctypes.Structure):
     ]
 
 
-#: ``struct pyxy_blob`` as a numpy dtype (the library is built with PYXY_MOMENTS=1).
+#: ``struct pyxy_blob`` as a numpy dtype (the library is built with PYXY_MOMENTS=1): RAW_BLOB_DTYPE itself.
 BLOB_DTYPE = RAW_BLOB_DTYPE
-assert np.dtype(_Blob).itemsize == BLOB_DTYPE.itemsize
 _BLOCK_DTYPE = np.dtype(_Block)
+
+
+def _blob_layout_problem(offset_of: Callable[[int, str], int], size: int, what: str) -> str | None:
+    """Where ``what``'s blob layout (``offset_of(index, name)``, ``size``) differs from RAW_BLOB_DTYPE's, or None."""
+    if size != RAW_BLOB_DTYPE.itemsize:
+        return f"{what} is {size} bytes, RAW_BLOB_DTYPE {RAW_BLOB_DTYPE.itemsize}"
+    for index, name in enumerate(RAW_BLOB_DTYPE.names or ()):
+        expected = RAW_BLOB_DTYPE.fields[name][1]  # type: ignore[index]
+        got = offset_of(index, name)
+        if got != expected:
+            return f"{what} has {name} at offset {got}, RAW_BLOB_DTYPE at {expected}"
+    return None
+
+
+# The ctypes mirror must agree with the numpy record before any library is involved.
+assert [field[0] for field in _Blob._fields_] == list(RAW_BLOB_DTYPE.names or ())
+assert _blob_layout_problem(lambda i, name: getattr(_Blob, name).offset, ctypes.sizeof(_Blob), "_Blob") is None
 
 _u8 = ndpointer(np.uint8, flags="C_CONTIGUOUS")
 _u8_out = ndpointer(np.uint8, flags=("C_CONTIGUOUS", "WRITEABLE"))
-_tables_in = ndpointer(np.uint8, ndim=2, shape=(3, 256), flags="C_CONTIGUOUS")
-_tables_out = ndpointer(np.uint8, ndim=2, shape=(3, 256), flags=("C_CONTIGUOUS", "WRITEABLE"))
+_tables = ctypes.POINTER(Tables)
 _frame = ndpointer(np.uint8, ndim=3)  # rows may be strided; pixels are checked to be packed
-_rows_out = ndpointer(np.int64, ndim=2, flags=("C_CONTIGUOUS", "WRITEABLE"))
 _blobs = ndpointer(BLOB_DTYPE, ndim=1, flags=("C_CONTIGUOUS", "WRITEABLE"))
 _blocks_in = ndpointer(_BLOCK_DTYPE, ndim=1, flags="C_CONTIGUOUS")
 _blocks_out = ndpointer(_BLOCK_DTYPE, ndim=1, flags=("C_CONTIGUOUS", "WRITEABLE"))
@@ -173,16 +213,15 @@ _void = ctypes.c_void_p
 
 # name: (restype, argtypes)
 _PROTOTYPES: dict[str, tuple[object, list[object]]] = {
-    "pyxy_tables_clear": (_int, [_tables_out]),
-    "pyxy_tables_add": (_int, [_tables_out, ctypes.c_uint, ctypes.POINTER(_Signature)]),
+    "pyxy_tables_clear": (_int, [_tables]),
+    "pyxy_tables_add": (_int, [_tables, ctypes.c_uint, ctypes.POINTER(_Signature)]),
     "pyxy_hsv_row": (_int, [_u8, _size, _int, _u8_out]),
-    "pyxy_classify_row": (_int, [_tables_in, _int, _u8, _size, _u8_out]),
+    "pyxy_classify_row": (_int, [_tables, _int, _u8, _size, _u8_out]),
     "pyxy_begin": (_int, [_void, ctypes.POINTER(_Config), _blobs, _size]),
     "pyxy_push_row": (_int, [_void, _void]),
     "pyxy_end": (_int, [_void, _size_p]),
     "pyxy_dropped": (ctypes.c_uint32, [_void]),
     "pyxy_find_blobs": (_int, [_void, ctypes.POINTER(_Config), _frame, _size, ctypes.c_uint, _blobs, _size, _size_p]),
-    "pyxy_blobs_to_rows": (None, [_blobs, _size, _rows_out]),
     "pyxy_select": (_int, [_blobs, _size, _size, _blocks_out, _size, _size_p]),
     "pyxy_pixy1_frame_size": (_size, [_blocks_in, _size]),
     "pyxy_pixy1_encode_frame": (_int, [_blocks_in, _size, _int, _u8_out, _size, _size_p]),
@@ -190,6 +229,8 @@ _PROTOTYPES: dict[str, tuple[object, list[object]]] = {
     "pyxy_sizeof_state": (_size, []),
     "pyxy_sizeof_blob": (_size, []),
     "pyxy_sizeof_block": (_size, []),
+    "pyxy_sizeof_tables": (_size, []),
+    "pyxy_blob_offset": (_size, [ctypes.c_uint]),
     "pyxy_max_width": (ctypes.c_uint, []),
     "pyxy_max_runs": (ctypes.c_uint, []),
     "pyxy_max_open": (ctypes.c_uint, []),
@@ -243,14 +284,21 @@ def load() -> ctypes.CDLL:
                 f"{path} is not a current pyxy C library ({exc}); rebuild: {_how_to_build()}"
             ) from None
         for what, c_size, py_size in (
-            ("pyxy_blob", lib.pyxy_sizeof_blob(), BLOB_DTYPE.itemsize),
             ("pyxy_block", lib.pyxy_sizeof_block(), _BLOCK_DTYPE.itemsize),
+            ("pyxy_tables", lib.pyxy_sizeof_tables(), ctypes.sizeof(Tables)),
         ):
             if c_size != py_size:
                 raise NativeLibraryError(
                     f"{path}: struct {what} is {c_size} bytes but pyxy.native expects {py_size} "
                     f"(built with other PYXY_* settings?); rebuild: {_how_to_build()}"
                 )
+        problem = _blob_layout_problem(
+            lambda index, name: lib.pyxy_blob_offset(index), lib.pyxy_sizeof_blob(), "struct pyxy_blob"
+        )
+        if problem is not None:
+            raise NativeLibraryError(
+                f"{path}: {problem} (built with PYXY_MOMENTS=0 or another ABI?); rebuild: {_how_to_build()}"
+            )
         _lib = lib
         return lib
 
@@ -278,20 +326,22 @@ def _check(result: int, what: str) -> int:
 # --------------------------------------------------------------------------- colour
 
 
-def class_tables(signatures: SignatureSet) -> np.ndarray:
-    """The bit-class tables ``uint8[3, 256]`` (HClass, SClass, VClass) built by C's ``pyxy_tables_add``.
+def build_tables(signatures: SignatureSet) -> Tables:
+    """C's classification tables of ``signatures``: ``pyxy_tables_add`` on each enabled slot's effective box.
 
     Each enabled signature's :meth:`~pyxy.Signature.effective_box` is the C
-    ``pyxy_signature``; the result equals :func:`pyxy.class_tables`.
+    ``pyxy_signature``; the result's :attr:`Tables.boxes` equal
+    :func:`pyxy.color.signature_boxes`.
     """
     from pyxy.signatures import as_signature_set
 
     lib = load()
-    tables = np.empty((3, 256), np.uint8)
-    _check(lib.pyxy_tables_clear(tables), "pyxy_tables_clear")
+    tables = Tables()
+    _check(lib.pyxy_tables_clear(ctypes.byref(tables)), "pyxy_tables_clear")
     for slot, sig in as_signature_set(signatures).enabled_items():
         (h0, h1), (s0, s1), (v0, v1) = sig.effective_box()
-        _check(lib.pyxy_tables_add(tables, slot, ctypes.byref(_Signature(h0, h1, s0, s1, v0, v1))), "pyxy_tables_add")
+        box = _Signature(h0, h1, s0, s1, v0, v1)
+        _check(lib.pyxy_tables_add(ctypes.byref(tables), slot, ctypes.byref(box)), "pyxy_tables_add")
     return tables
 
 
@@ -310,23 +360,35 @@ def hsv_full(frame: np.ndarray, channels: Literal["rgb", "bgr"] = "rgb") -> np.n
     return out
 
 
-def classify(frame: np.ndarray, tables: np.ndarray, channels: Literal["rgb", "bgr"] = "rgb") -> np.ndarray:
-    """C's per-pixel signature (0..7) of ``frame`` (any shape ending in 3) with ``tables`` from :func:`class_tables`."""
+def classify(
+    frame: np.ndarray, tables: Tables | NativeTables, channels: Literal["rgb", "bgr"] | None = None
+) -> np.ndarray:
+    """C's per-pixel signature (0..7) of ``frame`` (any shape ending in 3), as :func:`pyxy.classify`.
+
+    ``tables`` come from :func:`build_tables` (``channels`` default ``"rgb"``)
+    or :func:`tables_for` (``channels`` default: the tables' own).
+    """
     pixels = _pixels(frame)
     out = np.empty(pixels.shape[:-1], np.uint8)
-    tables = np.ascontiguousarray(tables, np.uint8)
-    _check(load().pyxy_classify_row(tables, _CHANNELS[channels], pixels, out.size, out), "pyxy_classify_row")
+    if isinstance(tables, NativeTables):
+        order = tables.channels if channels is None else _CHANNELS[channels]
+        tables = tables.tables
+    else:
+        order = _CHANNELS[channels or "rgb"]
+    _check(load().pyxy_classify_row(ctypes.byref(tables), order, pixels, out.size, out), "pyxy_classify_row")
     return out
 
 
 class NativeTables:
-    """Class tables and channel order for :func:`find_blobs` (what ``pyxy_config`` points at)."""
+    """C tables and channel order for :func:`find_blobs` (what ``pyxy_config`` points at). Not to be changed."""
 
-    __slots__ = ("__weakref__", "channels", "tables")
+    __slots__ = ("__weakref__", "address", "channels", "tables")
 
-    def __init__(self, tables: np.ndarray, channels: Literal["rgb", "bgr"]) -> None:
-        self.tables = np.ascontiguousarray(tables, np.uint8).reshape(3, 256)
-        self.tables.setflags(write=False)
+    def __init__(self, tables: Tables, channels: Literal["rgb", "bgr"]) -> None:
+        if not isinstance(tables, Tables):
+            raise ParameterError(f"tables must be pyxy.native.Tables (from build_tables), got {describe(tables)}")
+        self.tables = Tables.from_buffer_copy(tables)  # a private copy: what the C kernel reads stays as built
+        self.address = ctypes.addressof(self.tables)
         self.channels = _CHANNELS[channels]
 
 
@@ -337,14 +399,17 @@ _tables_lock = threading.Lock()
 def tables_for(colour_table: ColourTable, signatures: SignatureSet) -> NativeTables:
     """The :class:`NativeTables` of a Pipeline's ``colour_table`` (built for ``signatures``), cached with it.
 
-    A :class:`~pyxy.color.ColourTable` stands for one set of class tables
-    and one channel order (``pyxy.color.colour_table`` caches it by them), so
-    the C tables are computed once per colour table, not per frame.
+    A :class:`~pyxy.color.ColourTable` stands for one set of signature
+    boxes and one channel order, so the C tables are built once per colour
+    table, not per frame; they are checked to hold the colour table's boxes.
     """
     with _tables_lock:
         found = _tables_cache.get(colour_table)
     if found is None:
-        found = NativeTables(class_tables(signatures), colour_table.channels)
+        tables = build_tables(signatures)
+        if not np.array_equal(tables.boxes, colour_table.boxes):  # the two descriptions must agree
+            raise ParameterError("the colour table was not built for these signatures")
+        found = NativeTables(tables, colour_table.channels)
         with _tables_lock:
             _tables_cache[colour_table] = found
     return found
@@ -402,15 +467,15 @@ def find_blobs(
     y1: int,
     out: np.ndarray,
 ) -> int:
-    """Find the blobs of ``frame[y0:y1, x0:x1]`` in C; write raw rows to ``out``; return how many.
+    """Find the blobs of ``frame[y0:y1, x0:x1]`` in C; write blob records to ``out``; return how many.
 
-    The contract of ``pyxy._kernels.blobs.find_blobs`` (same rows, same
-    order), with the colour table replaced by :class:`NativeTables`.
+    The contract of ``pyxy._kernels.blobs.find_blobs`` (same records, same
+    order), with the signature boxes replaced by :class:`NativeTables`.
 
     Parameters
     ----------
     frame : uint8[H, W, 3], pixels packed (strides (any, 3, 1)); copied otherwise
-    tables : the signatures' class tables and channel order (:func:`tables_for`)
+    tables : the signatures' C tables and channel order (:func:`tables_for`)
     min_run : int >= 1, shorter runs are dropped
     min_area : int >= 0, smaller blobs are not written
     x0, x1, y0, y1 : the region, 0 <= x0 < x1 <= W, 0 <= y0 < y1 <= H
@@ -423,9 +488,8 @@ def find_blobs(
     if out.ndim != 1 or out.dtype != RAW_BLOB_DTYPE or not out.flags.c_contiguous or not out.flags.writeable:
         raise ParameterError(f"out must be a writeable, C-contiguous RAW_BLOB_DTYPE[n] array, got {describe(out)}")
     capacity = len(out)
-    blobs = out
     config = _workspace.config
-    config.tables = tables.tables.ctypes.data
+    config.tables = tables.address
     config.min_area = min(min_area, 0xFFFFFFFF)
     config.min_run = min(min_run, _MAX_COORDINATE)
     config.frame_width = frame.shape[1]
@@ -433,10 +497,10 @@ def find_blobs(
     config.channels = tables.channels
     count = _workspace.count
     result = lib.pyxy_find_blobs(
-        _state(lib), ctypes.byref(config), frame, frame.strides[0], y1 - y0, blobs, capacity, ctypes.byref(count)
+        _state(lib), ctypes.byref(config), frame, frame.strides[0], y1 - y0, out, capacity, ctypes.byref(count)
     )
     if result == PYXY_DROPPED:  # out is sized for the worst case, so this is a bug
-        raise PyxyError(f"pyxy_find_blobs dropped {lib.pyxy_dropped(_state(lib))} blobs: out has {capacity} rows")
+        raise PyxyError(f"pyxy_find_blobs dropped {lib.pyxy_dropped(_state(lib))} blobs: out has {capacity} records")
     _check(result, "pyxy_find_blobs")
     return count.value
 
@@ -445,12 +509,12 @@ class Stream:
     """The C kernel's row-by-row API: ``begin``, ``push_row`` for each row, ``end``.
 
     For cameras that deliver a frame line by line: only two rows of runs are
-    ever held. ``end()`` returns the raw rows (as :func:`find_blobs` does).
+    ever held. ``end()`` returns the blob records (as :func:`find_blobs` writes them).
 
     Parameters
     ----------
     tables:
-        :class:`NativeTables` (or ``uint8[3, 256]`` class tables, RGB pixels).
+        :class:`NativeTables` (or :class:`Tables` from :func:`build_tables`, RGB pixels).
     frame_width:
         Pixels per row (each pushed row has this many).
     min_run, min_area:
@@ -462,7 +526,7 @@ class Stream:
 
     def __init__(
         self,
-        tables: NativeTables | np.ndarray,
+        tables: NativeTables | Tables,
         frame_width: int,
         *,
         min_run: int = 2,
@@ -474,7 +538,7 @@ class Stream:
         self._state = ctypes.create_string_buffer(self._lib.pyxy_sizeof_state())
         self._blobs = np.empty(max(capacity, 0), BLOB_DTYPE)
         self._config = _Config(
-            self._tables.tables.ctypes.data, min_area, min_run, frame_width, 0, frame_width, 0, self._tables.channels
+            self._tables.address, min_area, min_run, frame_width, 0, frame_width, 0, self._tables.channels
         )
         self._width = frame_width
         self.dropped = 0
@@ -503,16 +567,19 @@ class Stream:
 # --------------------------------------------------------------------------- blocks and wire
 
 
-def _blobs_from_rows(raw: np.ndarray) -> np.ndarray:
+def _blob_records(raw: np.ndarray) -> np.ndarray:
+    """A private, contiguous copy (``pyxy_select`` sorts in place)."""
+    if not isinstance(raw, np.ndarray) or raw.dtype != BLOB_DTYPE:
+        raise ParameterError(f"raw must be a RAW_BLOB_DTYPE array, got {describe(raw)}")
     return np.array(raw, dtype=BLOB_DTYPE, copy=True).reshape(-1)
 
 
 def select_blobs(
     raw: np.ndarray, max_blocks: int | None = None, max_blocks_per_signature: int | None = None
 ) -> list[tuple[int, int, int, int, int, int, int]]:
-    """C's ``pyxy_select`` on raw blob rows: ``(signature, x, y, width, height, angle, area)`` per block, in order."""
+    """C's ``pyxy_select`` on blob records: ``(signature, x, y, width, height, angle, area)`` per block, in order."""
     lib = load()
-    blobs = _blobs_from_rows(raw)
+    blobs = _blob_records(raw)
     limit = len(blobs) if max_blocks is None else min(max_blocks, len(blobs))
     out = np.zeros(limit, _BLOCK_DTYPE)
     count = ctypes.c_size_t(0)
