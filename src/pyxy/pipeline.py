@@ -46,17 +46,19 @@ def select_blocks(
     orientation: bool = False,
 ) -> Blocks:
     """Order raw blob records (:data:`~pyxy.RAW_BLOB_DTYPE`), apply the caps, return :class:`Blocks`."""
-    raw = np.ascontiguousarray(raw, dtype=RAW_BLOB_DTYPE)
-    n = len(raw)
-    out = np.empty(n if max_blocks is None else min(n, max_blocks), BLOCK_DTYPE)
-    k = _ks.select_blocks(
-        raw,
-        n,
-        -1 if max_blocks is None else max_blocks,
+    return _selected(
+        np.ascontiguousarray(raw, dtype=RAW_BLOB_DTYPE),
+        max_blocks,
         -1 if max_blocks_per_signature is None else max_blocks_per_signature,
         orientation,
-        out,
     )
+
+
+def _selected(raw: np.ndarray, max_blocks: int | None, signature_cap: int, orientation: bool) -> Blocks:
+    """:func:`select_blocks` on a contiguous record array, the per-signature cap already -1 for none."""
+    n = len(raw)
+    out = np.empty(n if max_blocks is None else min(n, max_blocks), BLOCK_DTYPE)
+    k = _ks.select_blocks(raw, n, -1 if max_blocks is None else max_blocks, signature_cap, orientation, out)
     return Blocks(out[:k])
 
 
@@ -158,8 +160,7 @@ class Pipeline:
         self._min_area = check_int(min_area, "min_area", minimum=0)
         self._max_blocks = check_int(max_blocks, "max_blocks", minimum=0, allow_none=True)
         self._max_per_sig = check_int(max_blocks_per_signature, "max_blocks_per_signature", minimum=0, allow_none=True)
-        self._block_cap = -1 if self._max_blocks is None else self._max_blocks  # the selection kernel's "no cap"
-        self._signature_cap = -1 if self._max_per_sig is None else self._max_per_sig
+        self._signature_cap = -1 if self._max_per_sig is None else self._max_per_sig  # the selection kernel's "no cap"
         if not isinstance(color_codes, str) or color_codes not in COLOR_CODE_MODES:
             raise ParameterError(
                 f"color_codes must be one of {', '.join(map(repr, COLOR_CODE_MODES))}, got {color_codes!r}"
@@ -285,12 +286,8 @@ class Pipeline:
     def _select(self, raw: np.ndarray) -> Blocks:
         if self._cc_mode == "only" or (self._cc_mode != "disabled" and self._cc_signatures):
             raw = combine_color_codes(raw, self._cc_signatures, self._cc_mode, self._cc_distance)
-        # select_blocks without its conversions: raw is the kernel's (or the
-        # colour-code stage's) contiguous record array already.
-        n = len(raw)
-        out = np.empty(n if self._max_blocks is None else min(n, self._max_blocks), BLOCK_DTYPE)
-        k = _ks.select_blocks(raw, n, self._block_cap, self._signature_cap, self._orientation, out)
-        return Blocks(out[:k])
+        # raw is the kernel's (or the colour-code stage's) contiguous record array already.
+        return _selected(raw, self._max_blocks, self._signature_cap, self._orientation)
 
     __call__ = process
 
