@@ -326,7 +326,7 @@ def _row_runs(classes, words, n, x0, min_run, starts, ends, sigs):
     for x in range(n, n_words << 3):
         classes[x] = last
     count = 0
-    run_start = np.int64(0)
+    run_start = 0
     run_sig = np.int64(classes[0])
     carry = np.uint64(classes[0])  # pixel 0 continues "itself": the first boundary is inside the row
     low7 = np.uint64(0x7F7F7F7F7F7F7F7F)
@@ -343,7 +343,7 @@ def _row_runs(classes, words, n, x0, min_run, starts, ends, sigs):
             lowest = flags & (~flags + np.uint64(1))
             # lowest = 0x80 << 8k; (1 << 8k) * 0x0001020304050607 has k in its top byte.
             k = np.int64(((lowest >> np.uint64(7)) * np.uint64(0x0001020304050607)) >> np.uint64(56))
-            x = (i << 3) + k
+            x = (i << 3) + int(k)
             starts[count] = x0 + run_start
             ends[count] = x0 + x - 1
             sigs[count] = run_sig

@@ -109,7 +109,7 @@ def select_blocks(raw, n, max_blocks, max_per_signature, orientation, out):
     top_code = 0
     if max_per_signature >= 0:
         for i in range(n):
-            top_code = max(top_code, np.int64(raw[i].signature))
+            top_code = max(top_code, int(raw[i].signature))
     counts = np.zeros(top_code + 1, np.int64)
     k = 0
     for i in range(n):
