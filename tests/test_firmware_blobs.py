@@ -24,10 +24,11 @@ from pyxy.firmware import (
     _kernels_m4,
     assembled_blobs,
     blobify,
+    blobify_assembled,
     make_qvals,
     segments,
 )
-from pyxy.firmware.blobs import CC_BLOCK_DTYPE, NORMAL_BLOCK_DTYPE, BlobStage
+from pyxy.firmware.blobs import ASSEMBLED_DTYPE, CC_BLOCK_DTYPE, NORMAL_BLOCK_DTYPE, BlobStage
 from pyxy.firmware.qvals import QVAL_OVERRUN
 from pyxy.firmware.signature import as_signature_tuple
 from pyxy.protocol.pixy1 import encode_frame
@@ -613,7 +614,9 @@ def test_kernel_equals_oracle_on_random_streams(q, mode, min_area, per_sig):
         min_block_area=min_area,
         max_blocks_per_signature=per_sig if per_sig else 1000,
     )
-    check_oracle(q, sigs, params)
+    got = check_oracle(q, sigs, params)
+    if not got.dropped:  # the stage after assembly on its own: the same blocks
+        assert blobify_assembled(assembled_blobs(q, sigs, params), sigs, params) == got
     boxes = [tuple(int(v) for v in b) for b in oracle_boxes(sigs, params)]
     want, _ = oracle.segments([tuple(int(x) for x in e) for e in q], boxes, params.min_brightness_level)
     assert seg_list(q, sigs, params) == want
@@ -687,10 +690,10 @@ def check_box_rules(boxes: list[list[int]], mode: int) -> list[tuple[int, ...]]:
         if not cc_sig(sig):
             while oracle.combine2(want, first):
                 pass
-            while k._combine2(work, first, len(want) - first):
+            while k._combine2(work, k.BLOB_COLUMN, first, len(want) - first, 7, 7):
                 pass
     oracle.combine(want)
-    k._combine(work, n)
+    k._combine(work, k.BLOB_COLUMN, n)
 
     def got() -> list[list[int]]:
         return [[int(work[k.BLOBS + f * k.BLOB_COLUMN + i]) for f in range(5)] for i in range(n)]
@@ -741,3 +744,30 @@ def test_blocks_of_a_frame_are_read_only_arrays():
             assert not array.flags.writeable
             with pytest.raises(ValueError, match="read-only"):
                 array[...] = 0
+
+
+def test_blobify_assembled_takes_any_box_list():
+    rows = np.array(
+        [(1, 60, 10, 19, 5, 9), (1, 50, 26, 35, 5, 9), (1, 40, 50, 60, 5, 6), (2, 30, 12, 14, 6, 8)], ASSEMBLED_DTYPE
+    )
+    got = blobify_assembled(rows, SIGS, P1)
+    # 26 - 19 = 7: merged (one side grows); 2 rows tall: skipped; inside the merged box: deleted.
+    assert normal(got) == [(1, 10, 35, 5, 9)]
+    assert normal(blobify_assembled(rows[:0], SIGS, P1)) == []
+
+
+@pytest.mark.parametrize(
+    ("rows", "message"),
+    [
+        (np.zeros(2, np.int32), "ASSEMBLED_DTYPE"),
+        (np.array([(0, 9, 1, 2, 1, 4)], ASSEMBLED_DTYPE), "signature outside 1..7: 0"),
+        (np.array([(2, 9, 1, 2, 1, 4), (1, 9, 1, 2, 1, 4)], ASSEMBLED_DTYPE), "grouped by signature"),
+        (np.array([(1, 9, 3, 2, 1, 4)], ASSEMBLED_DTYPE), "left > right"),
+        (np.array([(1, 9, 1, 2, 5, 4)], ASSEMBLED_DTYPE), "top > bottom"),
+        (np.array([(1, 9, 1, 70000, 1, 4)], ASSEMBLED_DTYPE), "right edge outside 0..65535"),
+        (np.array([(1, -9, 1, 2, 1, 4)], ASSEMBLED_DTYPE), "negative area"),
+    ],
+)
+def test_blobify_assembled_refuses_what_no_assembler_makes(rows, message):
+    with pytest.raises(FirmwareError, match=message):
+        blobify_assembled(rows, SIGS, P1)

@@ -10,7 +10,9 @@ predict what the camera will send. Each stage is exposed on its own::
     raw 320x200 Bayer --teach_region / teach_point--> FirmwareSignature   (stage 3)
     bayer 640x400 --qvals(bayer, lut)--> Qvals                             (stage 4, M0)
     Qvals --blobify(qvals, signatures, params)--> FirmwareBlocks           (stage 5, M4)
-          (its steps on their own: segments(...), assembled_blobs(...))
+          (its steps on their own: segments(...), assembled_blobs(...), then
+           blobify_assembled(blobs, signatures, params): the block rules and colour codes;
+           the HS pipeline's rules="pixy" runs the same block-rules kernel, pyxy.rules)
     Pipeline(signatures, params).process_bayer(bayer) = stages 4 + 5
     Pipeline.process(image, channels=...) = mosaic (640x400 Bayer), then process_bayer
     FirmwareBlocks --pyxy.protocol.pixy1.encode_frame--> the bytes Pixy sends
@@ -31,6 +33,7 @@ from pyxy.firmware.blobs import (
     FirmwareBlocks,
     assembled_blobs,
     blobify,
+    blobify_assembled,
     segments,
 )
 from pyxy.firmware.convert import firmware_accepts, from_hs_signature, hs_accepts, to_hs_signature
@@ -67,6 +70,7 @@ __all__ = [
     "PrmFile",
     "assembled_blobs",
     "blobify",
+    "blobify_assembled",
     "build_lut",
     "firmware_accepts",
     "from_hs_signature",

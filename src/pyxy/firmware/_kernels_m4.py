@@ -12,9 +12,24 @@ Data flow (one call per frame, ``blob_stage(segs, n_segs, work, out)``)::
             finished blobs 1-2 rows tall are deleted; at the end of the
             frame all active blobs are finished; finished blobs sorted by
             area, descending (the firmware's list merge sort, ties included)
-    finished blobs --collect per signature (visited counter k), combine2
-                     (repeated), combine, colour codes (processCC), compress
+    finished blobs, each signature's list sorted
+        --block_rules: collect per signature (visited counter k), combine2
+          (repeated), combine--> the box table
+        --colour codes (processCC), compress
     --> out: normal blobs (model, left, right, top, bottom), colour-code blobs (+ angle)
+
+    assembled_stage(rows, ...): the same from blobs already assembled and sorted
+    hs_block_rules(raw, params): block_rules on the HS pipeline's RAW_BLOB_DTYPE
+        records (Pipeline(rules="pixy"), pyxy.rules), sorted here by signature,
+        area descending and raster position; merged records get their parts' sums
+
+``block_rules`` is the one implementation of Pixy's block rules: the
+firmware mode and the HS pipeline both run it (it lives here because
+numba's cache checks only the file of the function it compiled, so every
+callee of a kernel stays in the kernel's module). Its distances (the merge
+distance per axis, the minimum span) and the box table's column length are
+parameters: the firmware's are 7, 7, 2 and 128; the HS pipeline scales the
+distances with its frame size and sizes the table for its blobs.
 
 The rules are those of ``../shared/spec/pixy1-firmware.md`` §3-§4. This
 module emulates the firmware's data structures rather than its code: blobs
@@ -67,6 +82,13 @@ three times in a row got ~35% faster as the branch predictor learnt it).
   buffer is stored by field (one column per B_* field) for those loops.
 - The finished-list sort merges arrays of blob indices (copied from the
   list once) rather than relinking the list: no pointer chasing (0.5-3 us).
+- Sharing ``block_rules`` with the HS pipeline (the column length and the
+  distances as arguments, the box table's source and parent columns, every
+  signature sorted before the rules) cost 0-2 % of ``blob_stage``: the old
+  and the new kernel called in turn on the 16 frames of each benchmark
+  scene, medians of the per-call ratios 1.00-1.02 over several runs
+  (astronaut 45.4 -> 45.3 us, balls 16.6 -> 17.1 us, dense 84.6 -> 86.6 us
+  in one of them); inlining it into its two callers gained nothing.
 - Tried and dropped: per-signature passes over the segments with the
   assembler state in locals (bucketing the segments costs ~4 ns each, more
   than it saves); the state in locals with a sentinel list head per
@@ -106,31 +128,41 @@ _u = np.uint64
 NIL = -1
 INVALID_ROW = 0x1FF  # SSegment::invalid_row (a 9-bit row field)
 
-# The ``work`` array (int32), at fixed offsets:
+# The ``work`` array (int32 for the firmware, int64 for hs_block_rules), at fixed offsets:
 CFG = 0  # parameters, set once by the caller
 CFG_MODE = CFG + 0  # color code mode
 CFG_MAX_BLOBS = CFG + 1  # effective max blocks (<= 100)
 CFG_MAX_PER_MODEL = CFG + 2  # max blocks per signature
 CFG_MIN_AREA = CFG + 3  # min block area as the firmware's (int) cast
+CFG_MERGE_X = CFG + 4  # combine2's largest gap across columns (MAX_MERGE_DIST)
+CFG_MERGE_Y = CFG + 5  # ... across rows (MAX_MERGE_DIST)
+CFG_MIN_SPAN = CFG + 6  # a blob is collected only if bottom - top >= this (2: "bottom-top<=1" is dropped)
 CFG_CC = CFG + 8  # 8 flags: CC_SIGNATURE(s) for s = 0..7 (index 0 is "CC_ONLY mode")
+CFG_SIZE = 16
 CURRENT = 16  # assembler state, one word per signature: currentBlob
 PREVIOUS = 24  # previousBlobPtr: the blob whose next field points at currentBlob
 ROW = 32  # currentRow
 FINISHED = 40  # head of the finished list (blobs are pushed on its front)
 ACTIVE = 48  # head of the active list
-MAX_BLOBS = 100  # size of the firmware's blob buffer, in BlobA entries
-BLOB_COLUMN = 128
-BLOBS = 64  # the blob buffer, one column of BLOB_COLUMN words per field (B_*)
+ORDER = 56  # per signature: where in work its blob indices (pool rows), largest area first, start
+LENGTH = 64  # ... and how many there are
+BLOBS = 72  # the blob buffer (the box table): one column of ``column`` words per field (B_*)
 B_MODEL = 0
 B_LEFT = 1
 B_RIGHT = 2
 B_TOP = 3
 B_BOTTOM = 4
-CLUMP = BLOBS + 5 * BLOB_COLUMN  # processCC scratch: members, kept, area, dist (16 words each)
+B_NEAR = 5  # _mark_near's flags
+B_SOURCE = 6  # the pool row the slot was collected from
+B_PARENT = 7  # the slot combine2 merged this one into, or NIL
+BOX_FIELDS = 8
+MAX_BLOBS = 100  # size of the firmware's blob buffer, in BlobA entries
+BLOB_COLUMN = 128  # the firmware's column length (MAX_BLOBS, rounded up)
+NEAR = BLOBS + B_NEAR * BLOB_COLUMN
+CLUMP = BLOBS + BOX_FIELDS * BLOB_COLUMN  # processCC scratch: members, kept, area, dist (16 words each)
 CANDIDATES = CLUMP + 64  # blobs of colour-code signatures, in order
 CAND_BOXES = CANDIDATES + BLOB_COLUMN  # their boxes, like BLOBS (the model column unused)
-NEAR = CAND_BOXES + 5 * BLOB_COLUMN  # _mark_near's flags, one per blob
-POOL = NEAR + BLOB_COLUMN  # blob rows, one per new blob
+POOL = CAND_BOXES + 5 * BLOB_COLUMN  # blob rows, one per new blob
 
 # The ``out`` array (uint16): normal rows (BlobA, 5 words), then colour-code rows (BlobB, 6 words).
 OUT_CODES = 5 * MAX_BLOBS
@@ -138,6 +170,7 @@ OUT_SIZE = OUT_CODES + 6 * MAX_BLOBS
 
 MIN_COLOR_CODE_AREA = 10
 MAX_MERGE_DIST = 7
+MIN_SPAN = 2  # blobify skips a blob with bottom - top <= 1 (1 or 2 rows)
 MAX_CODED_DIST = 8
 MAX_CLUMP = 10  # MAX_COLOR_CODE_MODELS * 2: members gathered per colour code
 MAX_CODE_DIGITS = 5  # MAX_COLOR_CODE_MODELS
@@ -148,6 +181,11 @@ MIXED = 3
 def work_size(n_segs: int) -> int:
     """Words of ``work`` for up to ``n_segs`` segments (each makes at most one blob; 4 words each for the sort)."""
     return POOL + n_segs * (STRIDE + 4)
+
+
+def hs_work_size(n_blobs: int) -> int:
+    """Words of ``work`` (int64) :func:`hs_block_rules` needs for ``n_blobs`` blob records."""
+    return BLOBS + BOX_FIELDS * n_blobs + n_blobs * (STRIDE + 2)
 
 
 # --------------------------------------------------------------------------- the assembler
@@ -389,37 +427,40 @@ def sort_finished(head, work, scratch):  # pragma: no cover - compiled by numba
 
 
 @njit(cache=True, nogil=True)
-def _mark_near(work, boxes, j0, j1, left, right, top, bottom):  # pragma: no cover - compiled by numba
-    # NEAR[j] = whether valid blob j of the BLOBS-like block at ``boxes``
-    # meets the box (left, right, top, bottom), for j0 <= j < j1; returns
-    # how many do. Branch-free and vectorised (see the module docstring).
+def _mark_near(work, boxes, column, near, j0, j1, left, right, top, bottom):  # pragma: no cover - compiled by numba
+    # work[near + j] = whether valid blob j of the box table at ``boxes``
+    # (fields B_MODEL..B_BOTTOM, ``column`` words apart) meets the box
+    # (left, right, top, bottom), for j0 <= j < j1; returns how many do.
+    # Branch-free and vectorised (see the module docstring).
     hits = 0
     for j in range(j0, j1):
-        near = (
-            (work[_u(boxes + B_RIGHT * BLOB_COLUMN + j)] >= left)
-            & (work[_u(boxes + B_LEFT * BLOB_COLUMN + j)] <= right)
-            & (work[_u(boxes + B_BOTTOM * BLOB_COLUMN + j)] >= top)
-            & (work[_u(boxes + B_TOP * BLOB_COLUMN + j)] <= bottom)
-            & (work[_u(boxes + B_MODEL * BLOB_COLUMN + j)] != 0)
+        hit = (
+            (work[_u(boxes + B_RIGHT * column + j)] >= left)
+            & (work[_u(boxes + B_LEFT * column + j)] <= right)
+            & (work[_u(boxes + B_BOTTOM * column + j)] >= top)
+            & (work[_u(boxes + B_TOP * column + j)] <= bottom)
+            & (work[_u(boxes + B_MODEL * column + j)] != 0)
         )
-        work[_u(NEAR + j)] = near
-        hits += near
+        work[_u(near + j)] = hit
+        hits += hit
     return hits
 
 
 @njit(cache=True, nogil=True)
-def _combine2(work, first, count):  # pragma: no cover - compiled by numba
+def _combine2(work, column, first, count, merge_x, merge_y):  # pragma: no cover - compiled by numba
     # Each later blob j close to one side of blob i extends that one side of
-    # i and is dropped. i's own box is read once per i (stale afterwards).
-    # Any of the four cases needs the boxes to meet once i's is grown by
-    # MAX_MERGE_DIST on each side (boxes have left <= right, top <= bottom):
-    # _mark_near finds those j first.
+    # i and is dropped (B_PARENT says into which i). i's own box is read once
+    # per i (stale afterwards). Any of the four cases needs the boxes to meet
+    # once i's is grown by the merge distance on each side (boxes have
+    # left <= right, top <= bottom): _mark_near finds those j first.
     invalid = 0
-    model = BLOBS + B_MODEL * BLOB_COLUMN
-    lefts = BLOBS + B_LEFT * BLOB_COLUMN
-    rights = BLOBS + B_RIGHT * BLOB_COLUMN
-    tops = BLOBS + B_TOP * BLOB_COLUMN
-    bottoms = BLOBS + B_BOTTOM * BLOB_COLUMN
+    model = BLOBS + B_MODEL * column
+    lefts = BLOBS + B_LEFT * column
+    rights = BLOBS + B_RIGHT * column
+    tops = BLOBS + B_TOP * column
+    bottoms = BLOBS + B_BOTTOM * column
+    near = BLOBS + B_NEAR * column
+    parents = BLOBS + B_PARENT * column
     end = first + count
     for i in range(first, end):
         if work[_u(model + i)] == 0:
@@ -428,11 +469,13 @@ def _combine2(work, first, count):  # pragma: no cover - compiled by numba
         right0 = work[_u(rights + i)]
         top0 = work[_u(tops + i)]
         bottom0 = work[_u(bottoms + i)]
-        d = MAX_MERGE_DIST
-        if _mark_near(work, BLOBS, i + 1, end, left0 - d, right0 + d, top0 - d, bottom0 + d) == 0:
+        grown = _mark_near(
+            work, BLOBS, column, near, i + 1, end, left0 - merge_x, right0 + merge_x, top0 - merge_y, bottom0 + merge_y
+        )
+        if grown == 0:
             continue
         for j in range(i + 1, end):
-            if work[_u(NEAR + j)] == 0:
+            if work[_u(near + j)] == 0:
                 continue
             left = work[_u(lefts + j)]
             right = work[_u(rights + j)]
@@ -440,31 +483,33 @@ def _combine2(work, first, count):  # pragma: no cover - compiled by numba
             bottom = work[_u(bottoms + j)]
             rows_touch = (top0 <= top and top <= bottom0) or (top0 <= bottom and bottom <= bottom0)
             cols_touch = (left0 <= left and left <= right0) or (left0 <= right and right <= right0)
-            if left <= left0 and left0 - right <= MAX_MERGE_DIST and rows_touch:
+            if left <= left0 and left0 - right <= merge_x and rows_touch:
                 work[_u(lefts + i)] = left
-            elif right >= right0 and left - right0 <= MAX_MERGE_DIST and rows_touch:
+            elif right >= right0 and left - right0 <= merge_x and rows_touch:
                 work[_u(rights + i)] = right
-            elif top <= top0 and top0 - bottom <= MAX_MERGE_DIST and cols_touch:
+            elif top <= top0 and top0 - bottom <= merge_y and cols_touch:
                 work[_u(tops + i)] = top
-            elif bottom >= bottom0 and top - bottom0 <= MAX_MERGE_DIST and cols_touch:
+            elif bottom >= bottom0 and top - bottom0 <= merge_y and cols_touch:
                 work[_u(bottoms + i)] = bottom
             else:
                 continue
             work[_u(model + j)] = 0
+            work[_u(parents + j)] = i
             invalid += 1
     return invalid
 
 
 @njit(cache=True, nogil=True)
-def _combine(work, count):  # pragma: no cover - compiled by numba
+def _combine(work, column, count):  # pragma: no cover - compiled by numba
     # A box inside another one is dropped (of two equal boxes, the later one).
     # Either containment needs the boxes to meet: _mark_near finds those j first.
     invalid = 0
-    model = BLOBS + B_MODEL * BLOB_COLUMN
-    lefts = BLOBS + B_LEFT * BLOB_COLUMN
-    rights = BLOBS + B_RIGHT * BLOB_COLUMN
-    tops = BLOBS + B_TOP * BLOB_COLUMN
-    bottoms = BLOBS + B_BOTTOM * BLOB_COLUMN
+    model = BLOBS + B_MODEL * column
+    lefts = BLOBS + B_LEFT * column
+    rights = BLOBS + B_RIGHT * column
+    tops = BLOBS + B_TOP * column
+    bottoms = BLOBS + B_BOTTOM * column
+    near = BLOBS + B_NEAR * column
     for i in range(count):
         if work[_u(model + i)] == 0:
             continue
@@ -472,10 +517,10 @@ def _combine(work, count):  # pragma: no cover - compiled by numba
         right0 = work[_u(rights + i)]
         top0 = work[_u(tops + i)]
         bottom0 = work[_u(bottoms + i)]
-        if _mark_near(work, BLOBS, i + 1, count, left0, right0, top0, bottom0) == 0:
+        if _mark_near(work, BLOBS, column, near, i + 1, count, left0, right0, top0, bottom0) == 0:
             continue
         for j in range(i + 1, count):
-            if work[_u(NEAR + j)] == 0:
+            if work[_u(near + j)] == 0:
                 continue
             left = work[_u(lefts + j)]
             right = work[_u(rights + j)]
@@ -488,6 +533,90 @@ def _combine(work, count):  # pragma: no cover - compiled by numba
                 work[_u(model + i)] = 0
                 invalid += 1
     return invalid
+
+
+@njit(cache=True, nogil=True)
+def block_rules(work, column, pool):  # pragma: no cover - compiled by numba
+    """Blobify's steps 1-3, Pixy's block rules: collect, combine2 (repeated), combine.
+
+    The one implementation of the rules: the firmware's blob stage and the
+    HS pipeline's ``rules="pixy"`` (:func:`hs_block_rules`) both call it.
+
+    Parameters
+    ----------
+    work:
+        int32 or int64 array. Read: the parameters at CFG_* (max blobs,
+        max per signature, min area, merge distances, min span, the
+        colour-code flags), per signature s the ``LENGTH + s`` blob indices
+        at ``work[ORDER + s]`` (largest area first), and each blob's pool row
+        (LEFT, RIGHT, TOP, LB_ROW as its bottom, AREA) at
+        ``pool + (index << SHIFT)``. Written: the box table at BLOBS.
+    column:
+        Words per field of the box table (at least the blobs collected).
+    pool:
+        Where the pool rows start.
+
+    Returns
+    -------
+    (n, invalid): slots of the box table in use (signature by signature,
+    largest first within each; a slot whose B_MODEL is 0 was merged into
+    slot B_PARENT, or deleted when B_PARENT is NIL), and how many are 0.
+
+    For each signature 1..7 in turn, its blobs are visited largest first
+    while fewer than max blobs are collected and fewer than max per
+    signature are visited (skipped ones count); a blob is collected if its
+    area reaches the minimum (MIN_COLOR_CODE_AREA for a colour-code
+    signature) and bottom - top >= the min span. A normal signature's
+    blobs then go through combine2 until nothing merges. Last, combine
+    deletes every box inside another, across signatures.
+    """
+    max_blobs = work[_u(CFG_MAX_BLOBS)]
+    max_per_model = work[_u(CFG_MAX_PER_MODEL)]
+    min_area = work[_u(CFG_MIN_AREA)]
+    merge_x = work[_u(CFG_MERGE_X)]
+    merge_y = work[_u(CFG_MERGE_Y)]
+    min_span = work[_u(CFG_MIN_SPAN)]
+    model = BLOBS + B_MODEL * column
+    lefts = BLOBS + B_LEFT * column
+    rights = BLOBS + B_RIGHT * column
+    tops = BLOBS + B_TOP * column
+    bottoms = BLOBS + B_BOTTOM * column
+    sources = BLOBS + B_SOURCE * column
+    parents = BLOBS + B_PARENT * column
+    n = 0
+    invalid = 0
+    for s in range(7):
+        cc = work[_u(CFG_CC + s + 1)] != 0
+        first = n
+        length = work[_u(LENGTH + s)]
+        if length > 0 and n < max_blobs and max_per_model > 0:
+            order = work[_u(ORDER + s)]
+            limit = MIN_COLOR_CODE_AREA if cc else min_area
+            k = 0
+            while k < length and n < max_blobs and k < max_per_model:
+                # Every visited blob is written; n moves on only for those kept.
+                b = work[_u(order + k)]
+                p = pool + (b << SHIFT)
+                k += 1
+                top = work[_u(p + TOP)]
+                bottom = work[_u(p + LB_ROW)]
+                work[_u(model + n)] = s + 1
+                work[_u(lefts + n)] = work[_u(p + LEFT)]
+                work[_u(rights + n)] = work[_u(p + RIGHT)]
+                work[_u(tops + n)] = top
+                work[_u(bottoms + n)] = bottom
+                work[_u(sources + n)] = b
+                work[_u(parents + n)] = NIL
+                n += (work[_u(p + AREA)] >= limit) & (bottom - top >= min_span)
+        if not cc and n - first > 1:
+            while True:
+                dropped = _combine2(work, column, first, n - first, merge_x, merge_y)
+                if dropped == 0:
+                    break
+                invalid += dropped
+    if n > 1:
+        invalid += _combine(work, column, n)
+    return n, invalid
 
 
 # --------------------------------------------------------------------------- colour codes
@@ -568,7 +697,7 @@ def _colour_codes(work, count, out):  # pragma: no cover - compiled by numba
         ri = work[_u(rights + i)]
         ti = work[_u(tops + i)]
         bi = work[_u(bottoms + i)]
-        if _mark_near(work, CAND_BOXES, ci + 1, n_cand, li - d, ri + d, ti - d, bi + d) == 0:
+        if _mark_near(work, CAND_BOXES, BLOB_COLUMN, NEAR, ci + 1, n_cand, li - d, ri + d, ti - d, bi + d) == 0:
             continue
         for cj in range(ci + 1, n_cand):
             if work[_u(NEAR + cj)] == 0:
@@ -600,7 +729,7 @@ def _colour_codes(work, count, out):  # pragma: no cover - compiled by numba
         ri = work[_u(rights + i)]
         ti = work[_u(tops + i)]
         bi = work[_u(bottoms + i)]
-        if _mark_near(work, CAND_BOXES, ci + 1, n_cand, li - d, ri + d, ti - d, bi + d) == 0:
+        if _mark_near(work, CAND_BOXES, BLOB_COLUMN, NEAR, ci + 1, n_cand, li - d, ri + d, ti - d, bi + d) == 0:
             continue
         for cj in range(ci + 1, n_cand):
             if work[_u(NEAR + cj)] == 0:
@@ -773,6 +902,33 @@ def _colour_codes(work, count, out):  # pragma: no cover - compiled by numba
 
 
 @njit(cache=True, nogil=True)
+def _finish(work, out):  # pragma: no cover - compiled by numba
+    # Blobify after the sort: the block rules, colour codes, compress
+    # (when something was dropped or colour codes ran: keep order).
+    n, invalid = block_rules(work, BLOB_COLUMN, POOL)
+    cc_mode = work[_u(CFG_MODE)]
+    n_codes = 0
+    if cc_mode != 0:
+        n_codes = _colour_codes(work, n, out)
+    model = BLOBS + B_MODEL * BLOB_COLUMN
+    lefts = BLOBS + B_LEFT * BLOB_COLUMN
+    rights = BLOBS + B_RIGHT * BLOB_COLUMN
+    tops = BLOBS + B_TOP * BLOB_COLUMN
+    bottoms = BLOBS + B_BOTTOM * BLOB_COLUMN
+    kept = 0
+    squeeze = invalid != 0 or cc_mode != 0
+    for i in range(n):
+        m = work[_u(model + i)]
+        out[5 * kept] = m
+        out[5 * kept + 1] = work[_u(lefts + i)]
+        out[5 * kept + 2] = work[_u(rights + i)]
+        out[5 * kept + 3] = work[_u(tops + i)]
+        out[5 * kept + 4] = work[_u(bottoms + i)]
+        kept += (m != 0) | (not squeeze)
+    return kept, n_codes
+
+
+@njit(cache=True, nogil=True)
 def blob_stage(segs, n_segs, work, out):  # pragma: no cover - compiled by numba
     """Run the M4 blob stage on a frame's segments (``_kernels_m0.run_segments`` or ``frame_scan``).
 
@@ -793,57 +949,205 @@ def blob_stage(segs, n_segs, work, out):  # pragma: no cover - compiled by numba
     (n_blobs, n_codes)
     """
     used = assemble(segs, n_segs, work)
-    cc_mode = work[_u(CFG_MODE)]
-    max_blobs = work[_u(CFG_MAX_BLOBS)]
-    max_per_model = work[_u(CFG_MAX_PER_MODEL)]
-    min_area = work[_u(CFG_MIN_AREA)]
-    model = BLOBS + B_MODEL * BLOB_COLUMN
-    lefts = BLOBS + B_LEFT * BLOB_COLUMN
-    rights = BLOBS + B_RIGHT * BLOB_COLUMN
-    tops = BLOBS + B_TOP * BLOB_COLUMN
-    bottoms = BLOBS + B_BOTTOM * BLOB_COLUMN
-    n = 0
-    invalid = 0
+    # Each signature's finished list sorted into its own stretch of the
+    # scratch after the pool rows (4 words a blob: work_size leaves 4 a segment).
+    scratch = POOL + (used << SHIFT)
     for s in range(7):
-        cc = work[_u(CFG_CC + s + 1)] != 0
-        first = n
-        head = work[_u(FINISHED + s)]
-        if head != NIL and n < max_blobs and max_per_model > 0:
-            order, length = sort_finished(head, work, POOL + (used << SHIFT))
-            limit = MIN_COLOR_CODE_AREA if cc else min_area
-            k = 0
-            while k < length and n < max_blobs and k < max_per_model:
-                # Every visited blob is written; n moves on only for those kept.
-                p = POOL + (work[_u(order + k)] << SHIFT)
-                k += 1
-                top = work[_u(p + TOP)]
-                bottom = work[_u(p + LB_ROW)]
-                work[_u(model + n)] = s + 1
-                work[_u(lefts + n)] = work[_u(p + LEFT)]
-                work[_u(rights + n)] = work[_u(p + RIGHT)]
-                work[_u(tops + n)] = top
-                work[_u(bottoms + n)] = bottom
-                n += (work[_u(p + AREA)] >= limit) & (bottom - top > 1)
-        if not cc and n - first > 1:
-            while True:
-                dropped = _combine2(work, first, n - first)
-                if dropped == 0:
-                    break
-                invalid += dropped
-    if n > 1:
-        invalid += _combine(work, n)
-    n_codes = 0
-    if cc_mode != 0:
-        n_codes = _colour_codes(work, n, out)
-    # compress (when something was dropped or colour codes ran): keep order.
-    kept = 0
-    squeeze = invalid != 0 or cc_mode != 0
+        order, length = sort_finished(work[_u(FINISHED + s)], work, scratch)
+        work[_u(ORDER + s)] = order
+        work[_u(LENGTH + s)] = length
+        scratch += 4 * length
+    return _finish(work, out)
+
+
+@njit(cache=True, nogil=True)
+def assembled_stage(rows, n_rows, work, out):  # pragma: no cover - compiled by numba
+    """The M4 blob stage from blobs already assembled and sorted (``assembled_blobs``'s rows).
+
+    Parameters
+    ----------
+    rows, n_rows:
+        int64[n, 6] (signature, area, left, right, top, bottom), grouped by
+        signature 1..7 in order, each group in the order blobify visits it
+        (largest first), and how many.
+    work:
+        int32[>= work_size(n_rows)] with the parameters at CFG_*.
+    out:
+        As for :func:`blob_stage`.
+
+    Returns
+    -------
+    (n_blobs, n_codes)
+    """
+    scratch = POOL + (n_rows << SHIFT)
+    for s in range(7):
+        work[_u(LENGTH + s)] = 0
+        work[_u(ORDER + s)] = scratch
+    for i in range(n_rows):
+        p = POOL + (i << SHIFT)
+        s = rows[i, 0] - 1
+        work[_u(p + AREA)] = rows[i, 1]
+        work[_u(p + LEFT)] = rows[i, 2]
+        work[_u(p + RIGHT)] = rows[i, 3]
+        work[_u(p + TOP)] = rows[i, 4]
+        work[_u(p + LB_ROW)] = rows[i, 5]
+        if work[_u(LENGTH + s)] == 0:
+            work[_u(ORDER + s)] = scratch + i
+        work[_u(LENGTH + s)] += 1
+        work[_u(scratch + i)] = i
+    return _finish(work, out)
+
+
+# --------------------------------------------------------------------------- the HS pipeline's blobs
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _hs_before(raw, a, b):  # pragma: no cover - compiled by numba
+    # Whether record a is visited before record b: signature, then area descending, then raster position.
+    p = raw[a]
+    q = raw[b]
+    if p.signature != q.signature:
+        return p.signature < q.signature
+    if p.area != q.area:
+        return p.area > q.area
+    return p.first < q.first
+
+
+@njit(cache=True, nogil=True)
+def _hs_sort(raw, n, work, order, spare):  # pragma: no cover - compiled by numba
+    # work[order : order + n] = 0..n-1 sorted by _hs_before: insertion sort of
+    # runs of 16, then bottom-up merges through work[spare : spare + n].
     for i in range(n):
-        m = work[_u(model + i)]
-        out[5 * kept] = m
-        out[5 * kept + 1] = work[_u(lefts + i)]
-        out[5 * kept + 2] = work[_u(rights + i)]
-        out[5 * kept + 3] = work[_u(tops + i)]
-        out[5 * kept + 4] = work[_u(bottoms + i)]
-        kept += (m != 0) | (not squeeze)
-    return kept, n_codes
+        work[_u(order + i)] = i
+    width = 16
+    for lo in range(0, n, width):
+        hi = min(lo + width, n)
+        for i in range(lo + 1, hi):
+            item = work[_u(order + i)]
+            j = i - 1
+            while j >= lo and _hs_before(raw, item, work[_u(order + j)]):
+                work[_u(order + j + 1)] = work[_u(order + j)]
+                j -= 1
+            work[_u(order + j + 1)] = item
+    src = order
+    dst = spare
+    while width < n:
+        for lo in range(0, n, 2 * width):
+            mid = min(lo + width, n)
+            hi = min(lo + 2 * width, n)
+            i = lo
+            j = mid
+            for k in range(lo, hi):
+                if j >= hi or (i < mid and not _hs_before(raw, work[_u(src + j)], work[_u(src + i)])):
+                    work[_u(dst + k)] = work[_u(src + i)]
+                    i += 1
+                else:
+                    work[_u(dst + k)] = work[_u(src + j)]
+                    j += 1
+        src, dst = dst, src
+        width *= 2
+    return src
+
+
+@njit(cache=True, nogil=True)
+def hs_block_rules(raw, params):  # pragma: no cover - compiled by numba
+    """Pixy's block rules (:func:`block_rules`) on the HS pipeline's blob records.
+
+    Parameters
+    ----------
+    raw:
+        ``RAW_BLOB_DTYPE`` records (plain blobs, signatures 1..7, any order).
+    params:
+        int64[CFG_SIZE]: the CFG_* words; a max blobs or max per signature
+        below 0 means no limit.
+
+    Returns
+    -------
+    (out, status): ``out`` the ``RAW_BLOB_DTYPE`` records the rules keep, by
+    signature and largest first within each (the firmware's order). A
+    merged blob has the box combine2 grew and the sums (area, pixel sums
+    and second moments) of all its parts, and the first raster position of
+    any of them. ``status`` is 0, or -1 for a record whose signature is not
+    1..7, -2 for one with left > right or top > bottom (``out`` is then empty).
+
+    Each signature's records are visited largest first; of equal areas, the
+    one whose first pixel comes first in raster order. ``out`` and the
+    scratch (``hs_work_size`` words) are allocated here: in numba that
+    costs less than a numpy allocation passed in.
+    """
+    n_raw = len(raw)
+    out = np.empty_like(raw)
+    for i in range(n_raw):
+        r = raw[i]
+        if r.signature < 1 or r.signature > 7:
+            return out[:0], -1
+        if r.left > r.right or r.top > r.bottom:
+            return out[:0], -2
+    if n_raw == 0:
+        return out, 0
+    work = np.empty(BLOBS + BOX_FIELDS * n_raw + n_raw * (STRIDE + 2), np.int64)  # hs_work_size(n_raw)
+    column = n_raw
+    pool = BLOBS + BOX_FIELDS * column
+    for i in range(CFG_SIZE):
+        work[_u(i)] = params[i]
+    if work[_u(CFG_MAX_BLOBS)] < 0:
+        work[_u(CFG_MAX_BLOBS)] = n_raw
+    if work[_u(CFG_MAX_PER_MODEL)] < 0:
+        work[_u(CFG_MAX_PER_MODEL)] = n_raw
+    for i in range(n_raw):
+        p = pool + (i << SHIFT)
+        r = raw[i]
+        work[_u(p + LEFT)] = r.left
+        work[_u(p + RIGHT)] = r.right
+        work[_u(p + TOP)] = r.top
+        work[_u(p + LB_ROW)] = r.bottom
+        work[_u(p + AREA)] = r.area
+    scratch = pool + (n_raw << SHIFT)
+    order = _hs_sort(raw, n_raw, work, scratch, scratch + n_raw)
+    for s in range(7):
+        work[_u(LENGTH + s)] = 0
+        work[_u(ORDER + s)] = order
+    for i in range(n_raw):
+        s = raw[work[_u(order + i)]].signature - 1
+        if work[_u(LENGTH + s)] == 0:
+            work[_u(ORDER + s)] = order + i
+        work[_u(LENGTH + s)] += 1
+    n, _ = block_rules(work, column, pool)
+    model = BLOBS + B_MODEL * column
+    lefts = BLOBS + B_LEFT * column
+    rights = BLOBS + B_RIGHT * column
+    tops = BLOBS + B_TOP * column
+    bottoms = BLOBS + B_BOTTOM * column
+    slots = BLOBS + B_NEAR * column  # scratch now: a kept slot's record in out
+    sources = BLOBS + B_SOURCE * column
+    parents = BLOBS + B_PARENT * column
+    kept = 0
+    for i in range(n):
+        if work[_u(model + i)] == 0:
+            continue
+        out[kept] = raw[work[_u(sources + i)]]
+        o = out[kept]
+        o.left = work[_u(lefts + i)]
+        o.right = work[_u(rights + i)]
+        o.top = work[_u(tops + i)]
+        o.bottom = work[_u(bottoms + i)]
+        work[_u(slots + i)] = kept
+        kept += 1
+    for j in range(n):
+        if work[_u(model + j)] != 0 or work[_u(parents + j)] == NIL:
+            continue  # kept, or deleted by combine
+        root = work[_u(parents + j)]
+        while work[_u(parents + root)] != NIL:
+            root = work[_u(parents + root)]
+        if work[_u(model + root)] == 0:
+            continue  # the blob it joined was deleted by combine
+        o = out[work[_u(slots + root)]]
+        r = raw[work[_u(sources + j)]]
+        o.area += r.area
+        o.sum_x += r.sum_x
+        o.sum_y += r.sum_y
+        o.sum_xx += r.sum_xx
+        o.sum_yy += r.sum_yy
+        o.sum_xy += r.sum_xy
+        o.first = min(o.first, r.first)
+    return out[:kept], 0

@@ -6,6 +6,9 @@ Data flow::
     signatures, Params --runtime_boxes, CC_SIGNATURE flags, m_miny
         --_kernels_m4.blob_stage--> normal rows (sig, left, right, top, bottom)
                                     colour-code rows (+ angle)
+            (assembly and sort, then block_rules: collect, combine2, combine --
+             the same kernel the HS pipeline's rules="pixy" runs, pyxy.rules --
+             then colour codes; blobify_assembled enters after the sort)
         --> FirmwareBlocks: normal blocks by signature 1..7, largest first
             within each, then colour-code blocks; as pyxy.Block objects
             with the firmware's x, y, width, height
@@ -61,6 +64,8 @@ __all__ = [
     "FirmwareBlocks",
     "assembled_blobs",
     "blobify",
+    "blobify_assembled",
+    "check_assembled",
     "check_qvals",
     "segments",
 ]
@@ -317,6 +322,8 @@ class BlobStage:
         self.work[k.CFG_MAX_BLOBS] = params.effective_max_blocks
         self.work[k.CFG_MAX_PER_MODEL] = params.max_blocks_per_signature
         self.work[k.CFG_MIN_AREA] = self._min_area
+        self.work[k.CFG_MERGE_X] = self.work[k.CFG_MERGE_Y] = k.MAX_MERGE_DIST
+        self.work[k.CFG_MIN_SPAN] = k.MIN_SPAN
         self.work[k.CFG_CC : k.CFG_CC + CL_NUM_SIGNATURES + 1] = self._cc
         self.reserve(capacity)
         self._out = np.zeros(_kernels_m4.OUT_SIZE, np.uint16)
@@ -346,6 +353,9 @@ class BlobStage:
         # The parameters are in ``work`` already; the rows come back as bytes
         # (frombuffer of tobytes: ~0.3 us, read-only; copy().view() took ~0.7 us an array).
         n, n_codes = _kernels_m4.blob_stage(self.segs, n_segs, self.work, self._out)
+        return self._rows(n, n_codes)
+
+    def _rows(self, n: int, n_codes: int) -> FirmwareBlocks:
         out = self._out
         normal = np.frombuffer(out[: 5 * n].tobytes(), NORMAL_BLOCK_DTYPE) if n else _NO_NORMAL
         if n_codes:
@@ -354,6 +364,16 @@ class BlobStage:
         else:
             codes = _NO_CODES
         return FirmwareBlocks._wrap(normal, codes)
+
+    def blocks_of_assembled(self, rows: np.ndarray) -> FirmwareBlocks:
+        """The blocks of assembled blobs (validated :data:`ASSEMBLED_DTYPE` rows, see :func:`blobify_assembled`)."""
+        n = len(rows)
+        self.reserve(n)
+        table = np.empty((n, 6), np.int64)
+        for f, name in enumerate(ASSEMBLED_DTYPE.names or ()):
+            table[:, f] = rows[name]
+        count, n_codes = _kernels_m4.assembled_stage(table, n, self.work, self._out)
+        return self._rows(count, n_codes)
 
     def run(self, raw: np.ndarray, n_qvals: int) -> FirmwareBlocks:
         """Blocks of a validated stream (``check_qvals``'s output)."""
@@ -444,3 +464,62 @@ def assembled_blobs(qvals: Any, signatures: Any, params: Params | None = None) -
                 (s + 1, work[p + k.AREA], work[p + k.LEFT], work[p + k.RIGHT], work[p + k.TOP], work[p + k.LB_ROW])
             )
     return np.array(rows, dtype=ASSEMBLED_DTYPE)
+
+
+def check_assembled(blobs: Any, name: str = "blobs") -> np.ndarray:
+    """Validate assembled blobs for :func:`blobify_assembled`; return them as a contiguous array.
+
+    Raises
+    ------
+    FirmwareError
+        Not a 1-D :data:`ASSEMBLED_DTYPE` array, a signature outside 1..7 or
+        out of order (the rows are grouped by signature 1..7), a box with
+        left > right or top > bottom or an edge outside 0..65535, or a
+        negative area.
+    """
+    if not isinstance(blobs, np.ndarray) or blobs.dtype != ASSEMBLED_DTYPE or blobs.ndim != 1:
+        raise FirmwareError(
+            f"{name} must be a 1-D array of pyxy.firmware.ASSEMBLED_DTYPE (from assembled_blobs()), "
+            f"got {describe(blobs)}"
+        )
+    sig = blobs["signature"]
+    bad = sig[(sig < 1) | (sig > CL_NUM_SIGNATURES)]
+    if len(bad):
+        raise FirmwareError(f"{name} has a signature outside 1..{CL_NUM_SIGNATURES}: {int(bad[0])}")
+    if np.any(np.diff(sig) < 0):
+        raise FirmwareError(f"{name} must be grouped by signature 1..7 in order, as assembled_blobs() returns them")
+    for lo, hi in (("left", "right"), ("top", "bottom")):
+        if np.any(blobs[lo] > blobs[hi]):
+            raise FirmwareError(f"{name} has a box with {lo} > {hi}")
+        for edge in (lo, hi):
+            if len(blobs) and (blobs[edge].min() < 0 or blobs[edge].max() > 0xFFFF):
+                raise FirmwareError(f"{name} has a {edge} edge outside 0..65535")
+    if np.any(blobs["area"] < 0):
+        raise FirmwareError(f"{name} has a negative area")
+    return np.ascontiguousarray(blobs)
+
+
+def blobify_assembled(blobs: Any, signatures: Any, params: Params | None = None) -> FirmwareBlocks:
+    """The blocks firmware 2.0.19 reports for blobs already assembled: blobify's filters, merges and colour codes.
+
+    The second half of :func:`blobify`: ``blobify(q, s, p) ==
+    blobify_assembled(assembled_blobs(q, s, p), s, p)``. It takes any box
+    list, so the block rules can be tried on blobs from elsewhere (such as
+    the HS pipeline's, see :mod:`pyxy.rules`).
+
+    Parameters
+    ----------
+    blobs:
+        :data:`ASSEMBLED_DTYPE` rows grouped by signature 1..7, each group
+        in the order blobify visits it (the firmware's sort: largest area
+        first). ``bottom`` is the blob's last row.
+    signatures, params:
+        As for :func:`blobify` (the signatures' types say which are colour-code signatures).
+
+    Raises
+    ------
+    FirmwareError
+        See :func:`check_assembled`.
+    """
+    rows = check_assembled(blobs)
+    return BlobStage(signatures, params, len(rows)).blocks_of_assembled(rows)
