@@ -126,8 +126,6 @@ _I16 = np.int16
 _I32 = np.int32
 _F32 = np.float32
 _U8 = np.uint8
-#: 8 copies of a byte: ``b * _BYTES`` is a uint64 of 8 pixels of class b.
-_BYTES = np.uint64(0x0101010101010101)
 
 
 def output_capacity(rows: int, cols: int, min_run: int, min_area: int) -> int:
@@ -282,7 +280,7 @@ def classify_row(pixels, n, bgr, boxes, h, s, v, out):
     out : uint8[>= n]
 
     Inlined into its callers, which carve the buffers once per frame (a
-    call per row that carved them cost 20-30 % of the classification).
+    call per row that carved them cost 14 % of the classification).
     """
     _row_hsv(pixels, bgr, n, h, s, v)
     _row_clear(out, n)
