@@ -297,7 +297,7 @@ def cmvision_checked(
     call = peer.prepare(hsv)
     n = call()
     theirs = peer.rows(n)
-    blocks = pyxy.Pipeline(sigs, min_run=1, max_blocks=None, min_area=MIN_AREA).process(frame)
+    blocks = pyxy.Pipeline(sigs, min_run=1, max_blocks=None, min_area=MIN_AREA, rules="exact").process(frame)
     ours = pyxy_rows(blocks)
     same = same_blocks(ours, theirs) and sorted_by_area(theirs)
     if same and n:
@@ -527,7 +527,7 @@ def bench_conditions(
     budget_s: float,
 ) -> ConditionResult:
     frame = resize(photo.image, *size)
-    pipeline = pyxy.Pipeline(photo.signatures, min_run=min_run, min_area=MIN_AREA, max_blocks=None)
+    pipeline = pyxy.Pipeline(photo.signatures, min_run=min_run, min_area=MIN_AREA, max_blocks=None, rules="exact")
     ours = functools.partial(pipeline.process, frame)
     n_blocks = len(ours())
     contenders: list[Callable[[], Any]] = [ours]
@@ -634,7 +634,7 @@ def bench_frame(
     with_native: bool = True,
 ) -> FrameResult:
     frame = resize(photo.image, *size)
-    pipeline = pyxy.Pipeline(photo.signatures, min_run=min_run, min_area=MIN_AREA, max_blocks=None)
+    pipeline = pyxy.Pipeline(photo.signatures, min_run=min_run, min_area=MIN_AREA, max_blocks=None, rules="exact")
     result = FrameResult(photo.name, size[0], size[1], min_run, 0, [], [], 0, 0, False)
     if with_opencv:
         peer = OpenCVPipeline(photo.signatures, min_area=MIN_AREA)

@@ -415,7 +415,7 @@ def run(scenario: Scenario, **tracker_options: object) -> RunResult:
     tracked: list[pyxy.Blocks] = []
     tracker_ns: list[int] = []
     pipeline_ns: list[int] = []
-    pipeline = pyxy.Pipeline(RENDER_SIGNATURES) if scenario.render is not None else None
+    pipeline = pyxy.Pipeline(RENDER_SIGNATURES, rules="exact") if scenario.render is not None else None
     tracker = Tracker(None, frame_size=scenario.frame_size, **tracker_options)  # type: ignore[arg-type]
     for t in range(scenario.frames):
         if pipeline is not None and scenario.render is not None:

@@ -77,7 +77,7 @@ def synthetic(seeds: list[int], lightings: list[str]) -> list[dict[str, Any]]:
                 obj = scene.object(colour)
                 region = {"roi": obj.inner_roi} if method == "roi" else {"point": obj.centre}
                 sig = teach(images["base"], **region)  # type: ignore[arg-type]
-                pipeline = pyxy.Pipeline({1: sig}, max_blocks=None)
+                pipeline = pyxy.Pipeline({1: sig}, max_blocks=None, rules="exact")
                 object_area = int(np.count_nonzero(obj.alpha >= 0.5))
                 for lighting, image in images.items():
                     blocks = pipeline.process(image)
@@ -100,7 +100,7 @@ def photographs() -> list[dict[str, Any]]:
     cases = {"suit, box on the chest": {"roi": (60, 330, 60, 60)}, "suit, point on the arm": {"point": (100, 350)}}
     for case, region in cases.items():
         sig = teach(astronaut, **region)  # type: ignore[arg-type]
-        blocks = pyxy.Pipeline({1: sig}, max_blocks=None).process(astronaut)
+        blocks = pyxy.Pipeline({1: sig}, max_blocks=None, rules="exact").process(astronaut)
         classes = pyxy.classify(astronaut, {1: sig})
         records.append({
             "type": "photo", "image": "astronaut.png", "case": case, "hue": list(sig.hue),
@@ -119,7 +119,7 @@ def photographs() -> list[dict[str, Any]]:
     ys, xs = np.nonzero(pyxy.hsv_full(retina)[..., 2] >= 40)
     disc = (int(xs.min()), int(ys.min()), int(xs.max()), int(ys.max()))
     sig = teach(retina, point=(250, 250))
-    blocks = pyxy.Pipeline({1: sig}).process(retina)
+    blocks = pyxy.Pipeline({1: sig}, rules="exact").process(retina)
     records.append({
         "type": "photo", "image": "retina.jpg (400x400)", "case": "retina, point", "hue": list(sig.hue),
         "saturation": list(sig.saturation), "iou": round(iou(_box(blocks[0]), disc), 3), "selected": {},

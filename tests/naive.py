@@ -132,6 +132,100 @@ def select(
     return big
 
 
+def _scaled(value: int, size: int, pixy_size: int) -> int:
+    """value * size / pixy_size rounded to the nearest integer, halves up."""
+    return math.floor(value * size / pixy_size + 0.5)
+
+
+def pixy_rules(
+    found: list[dict],
+    width: int,
+    height: int,
+    *,
+    min_area: int = 20,
+    max_blocks_per_signature: int | None = None,
+    cc_signatures: frozenset[int] = frozenset(),
+) -> list[dict]:
+    """Pixy's block rules (pyxy.rules) on blobs, as the firmware's Blobs::blobify writes them.
+
+    Per signature 1..7, largest first (equal areas: first pixel first), every
+    visited blob counts towards max_blocks_per_signature; blobs with
+    ``bottom - top`` below the scaled 2 and areas below the minimum (10 for
+    colour-code signatures) are skipped. Then combine2 on each normal
+    signature's blobs until nothing merges (a later box j within the merge
+    distance of one side of box i, as read at the start of i's loop, grows
+    that side and joins i: its pixel sums are added), then combine (a box
+    inside another is deleted, the later of two equal ones).
+    """
+    merge_x, merge_y = _scaled(7, width, 320), _scaled(7, height, 200)
+    min_span = _scaled(2, height, 200)
+    per_sig = len(found) if max_blocks_per_signature is None else max_blocks_per_signature
+    blobs: list[dict] = []
+    for sig in range(1, 8):
+        first = len(blobs)
+        mine = sorted((b for b in found if b["signature"] == sig), key=lambda b: (-b["area"], b["first"]))
+        for b in mine[:per_sig]:
+            limit = 10 if sig in cc_signatures else min_area
+            if b["area"] >= limit and b["bottom"] - b["top"] >= min_span:
+                blobs.append(dict(b, parts=[b]))
+        if sig in cc_signatures:
+            continue
+        merged = True
+        while merged:
+            merged = False
+            for i in range(first, len(blobs)):
+                a = blobs[i]
+                if a is None:
+                    continue
+                l0, r0, t0, b0 = a["left"], a["right"], a["top"], a["bottom"]
+                for j in range(i + 1, len(blobs)):
+                    c = blobs[j]
+                    if c is None:
+                        continue
+                    rows_touch = t0 <= c["top"] <= b0 or t0 <= c["bottom"] <= b0
+                    cols_touch = l0 <= c["left"] <= r0 or l0 <= c["right"] <= r0
+                    if c["left"] <= l0 and l0 - c["right"] <= merge_x and rows_touch:
+                        a["left"] = c["left"]
+                    elif c["right"] >= r0 and c["left"] - r0 <= merge_x and rows_touch:
+                        a["right"] = c["right"]
+                    elif c["top"] <= t0 and t0 - c["bottom"] <= merge_y and cols_touch:
+                        a["top"] = c["top"]
+                    elif c["bottom"] >= b0 and c["top"] - b0 <= merge_y and cols_touch:
+                        a["bottom"] = c["bottom"]
+                    else:
+                        continue
+                    a["parts"] += c["parts"]
+                    blobs[j] = None
+                    merged = True
+            blobs[first:] = [b for b in blobs[first:] if b is not None]
+
+    def inside(c: dict, a: dict) -> bool:
+        across = a["left"] <= c["left"] and c["right"] <= a["right"]
+        return across and a["top"] <= c["top"] and c["bottom"] <= a["bottom"]
+
+    deleted = [False] * len(blobs)
+    for i, a in enumerate(blobs):
+        if deleted[i]:
+            continue
+        for j in range(i + 1, len(blobs)):  # i's loop goes on after i is deleted, as the firmware's does
+            if deleted[j]:
+                continue
+            if inside(blobs[j], a):
+                deleted[j] = True
+            elif inside(a, blobs[j]):
+                deleted[i] = True
+    out = []
+    for b, gone in zip(blobs, deleted, strict=True):
+        if gone:
+            continue
+        parts = b.pop("parts")
+        for name in ("area", "sum_x", "sum_y", "sum_xx", "sum_yy", "sum_xy"):
+            b[name] = sum(part[name] for part in parts)
+        b["first"] = min(part["first"] for part in parts)
+        out.append(b)
+    return out
+
+
 def to_block(b: dict) -> pyxy.Block:
     """A blob as the Block the pipeline reports (Pixy's field formulas).
 
@@ -178,8 +272,20 @@ def process(
     min_area: int = 20,
     max_blocks: int | None = 100,
     max_blocks_per_signature: int | None = None,
+    rules: str = "pixy",
 ) -> list[pyxy.Block]:
-    """What ``pyxy.Pipeline(signatures, ...).process(frame)`` must return."""
+    """What ``pyxy.Pipeline(signatures, ...).process(frame)`` must return (no colour codes)."""
     kept = run_filter(classify(frame, signatures, channels), min_run)
-    chosen = select(blobs(kept), min_area, max_blocks, max_blocks_per_signature)
+    found = [b for b in blobs(kept) if b["area"] >= min_area]
+    if rules == "pixy":
+        cc = frozenset(slot for slot, sig in signatures.enabled_items() if sig.color_code)
+        found = pixy_rules(
+            found,
+            frame.shape[1],
+            frame.shape[0],
+            min_area=min_area,
+            max_blocks_per_signature=max_blocks_per_signature,
+            cc_signatures=cc,
+        )
+    chosen = select(found, min_area, max_blocks, max_blocks_per_signature)
     return [to_block(b) for b in chosen]

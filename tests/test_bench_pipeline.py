@@ -51,7 +51,7 @@ def lib(tmp_path_factory: pytest.TempPathFactory) -> Any:
 
 def pyxy_blobs(frame: np.ndarray, sigs: pyxy.SignatureSet, min_area: int = 20) -> tuple[np.ndarray, np.ndarray]:
     """``(rows, centroids)`` of ``Pipeline(min_run=1, max_blocks=None)``, rows as the peer gives them."""
-    blocks = pyxy.Pipeline(sigs, min_run=1, max_blocks=None, min_area=min_area).process(frame)
+    blocks = pyxy.Pipeline(sigs, min_run=1, max_blocks=None, min_area=min_area, rules="exact").process(frame)
     rows = np.array([(b.signature, b.left, b.top, b.width, b.height, b.area) for b in blocks], np.int64)
     return rows.reshape(-1, 6), np.array([(b.cx, b.cy) for b in blocks], np.float64).reshape(-1, 2)
 

@@ -181,6 +181,27 @@ def test_demo_table_matches_the_library(capsys: pytest.CaptureFixture[str]) -> N
     ]
 
 
+@pytest.mark.parametrize("rules", ["pixy", "exact"])
+def test_demo_rules_flag(capsys: pytest.CaptureFixture[str], rules: str) -> None:
+    from pyxy import sample
+
+    argv = ["demo", "--frames", "1", "--max-blocks", "all", "--json"]
+    assert main([*argv, "--rules", rules] if rules == "exact" else argv) == 0  # pixy is the default
+    records = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    blocks = pyxy.Pipeline(sample.astronaut_signatures(), max_blocks=None, rules=rules).process(sample.astronaut())
+    got = [(r["signature"], r["x"], r["y"], r["width"], r["height"]) for r in records if r["type"] == "block"]
+    assert got == [(b.signature, b.x, b.y, b.width, b.height) for b in blocks]
+    assert records[-1]["rules"] == rules
+
+
+def test_rules_flag_is_checked_and_documented(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["demo", "--rules", "firmware"]) == 2
+    assert "--rules" in capsys.readouterr().err
+    for verb in ("demo", "track", "emulate", "teach"):
+        assert main([verb, "--help"]) == 0
+        assert "--rules {pixy,exact}" in capsys.readouterr().out
+
+
 def test_bundled_signatures() -> None:
     from pyxy import sample
 

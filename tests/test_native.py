@@ -300,7 +300,8 @@ def test_pipeline_blocks_identical_on_both_backends() -> None:
 @given(scenes(), options)
 def test_pipeline_equals_the_oracle_on_each_backend(scene: tuple[np.ndarray, pyxy.SignatureSet], opts: dict) -> None:
     frame, sigs = scene
-    assert list(pyxy.Pipeline(sigs, **opts).process(frame)) == naive.process(frame, sigs, **opts)
+    expected = naive.process(frame, sigs, rules="exact", **opts)
+    assert list(pyxy.Pipeline(sigs, rules="exact", **opts).process(frame)) == expected
 
 
 @pytest.mark.usefixtures("backend")

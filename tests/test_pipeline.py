@@ -69,13 +69,15 @@ def as_boxes(blocks) -> Counter:
 
 def check(frame: np.ndarray, sigs: pyxy.SignatureSet = SIGS, *, channels: str = "rgb", **opts) -> pyxy.Blocks:
     """Pipeline == oracle, and (without caps) the blob multiset == scipy's; returns the blocks."""
-    got = pyxy.Pipeline(sigs, channels=channels, **opts).process(frame)
+    got = pyxy.Pipeline(sigs, rules="exact", channels=channels, **opts).process(frame)
     assert isinstance(got, pyxy.Blocks)
-    expected = naive.process(frame, sigs, channels=channels, **opts)
+    expected = naive.process(frame, sigs, channels=channels, **opts, rules="exact")
     assert list(got) == expected
     min_run = opts.get("min_run", 2)
     min_area = opts.get("min_area", 20)
-    uncapped = pyxy.Pipeline(sigs, channels=channels, min_run=min_run, min_area=min_area, max_blocks=None)
+    uncapped = pyxy.Pipeline(
+        sigs, rules="exact", channels=channels, min_run=min_run, min_area=min_area, max_blocks=None
+    )
     assert as_boxes(uncapped.process(frame)) == scipy_blobs(frame, sigs, channels, min_run, min_area)
     return got
 
@@ -213,14 +215,14 @@ def test_checkerboard_worst_case(a: str, b: str) -> None:
 
 def test_checkerboard_full_size_does_not_overflow() -> None:
     frame = checkerboard(200, 320, "r", "g")
-    blocks = pyxy.Pipeline(SIGS, min_run=1, min_area=0, max_blocks=None).process(frame)
+    blocks = pyxy.Pipeline(SIGS, rules="exact", min_run=1, min_area=0, max_blocks=None).process(frame)
     assert len(blocks) == 200 * 320
     assert Counter(blocks.array["signature"].tolist()) == {1: 32000, 2: 32000}
     assert set(blocks.array["area"].tolist()) == {1}
     # Order: equal areas, so by signature, then top, then left.
     first = [(b.signature, b.top, b.left) for b in blocks[:3]]
     assert first == [(1, 0, 0), (1, 0, 2), (1, 0, 4)]
-    assert len(pyxy.Pipeline(SIGS, min_run=1, min_area=0).process(frame)) == 100
+    assert len(pyxy.Pipeline(SIGS, rules="exact", min_run=1, min_area=0).process(frame)) == 100
 
 
 def test_wide_comb_merges_hundreds_of_blobs_on_one_row() -> None:
@@ -367,7 +369,7 @@ def test_caps(max_blocks, per_sig) -> None:
 
 
 def test_default_options() -> None:
-    pipeline = pyxy.Pipeline(SIGS)
+    pipeline = pyxy.Pipeline(SIGS, rules="exact")
     assert (pipeline.min_run, pipeline.min_area, pipeline.max_blocks, pipeline.max_blocks_per_signature) == (
         2,
         20,
@@ -381,9 +383,9 @@ def test_default_options() -> None:
     assert fields(check(frame)) == [(1, 2, 2, 5, 4, 20)]
     stripes = np.zeros((4, 400, 3), np.uint8)
     stripes[:, ::4] = stripes[:, 1::4] = COLOURS["b"]  # 100 blobs of 8 pixels
-    assert len(pyxy.Pipeline(SIGS, min_area=8).process(stripes)) == 100
+    assert len(pyxy.Pipeline(SIGS, rules="exact", min_area=8).process(stripes)) == 100
     stripes[:, -4:] = COLOURS["b"]
-    assert len(pyxy.Pipeline(SIGS, min_area=8).process(stripes)) == 100  # 101 blobs, capped at 100
+    assert len(pyxy.Pipeline(SIGS, rules="exact", min_area=8).process(stripes)) == 100  # 101 blobs, capped at 100
 
 
 # --- ordering -----------------------------------------------------------------------
@@ -462,11 +464,11 @@ def test_order_tie_uses_first_pixel_of_merged_blob() -> None:
 def test_result_is_deterministic_and_pipeline_reusable() -> None:
     photo = load_rgb(ASTRONAUT, 160)
     small = BLOBS
-    pipeline = pyxy.Pipeline(ASTRONAUT_SIGS, min_run=1, min_area=0, max_blocks=None)
+    pipeline = pyxy.Pipeline(ASTRONAUT_SIGS, rules="exact", min_run=1, min_area=0, max_blocks=None)
     first = pipeline.process(photo)
-    assert pipeline.process(small) == pyxy.Pipeline(ASTRONAUT_SIGS, min_run=1, min_area=0, max_blocks=None).process(
-        small
-    )
+    assert pipeline.process(small) == pyxy.Pipeline(
+        ASTRONAUT_SIGS, rules="exact", min_run=1, min_area=0, max_blocks=None
+    ).process(small)
     assert pipeline.process(np.zeros((0, 4, 3), np.uint8)) == []
     again = pipeline.process(photo)
     assert again == first
@@ -477,7 +479,7 @@ def test_result_is_deterministic_and_pipeline_reusable() -> None:
 def test_threads_share_one_pipeline() -> None:
     photo = load_rgb(ASTRONAUT, 160)
     frames_ = [photo, photo[::-1].copy(), photo[:, ::-1].copy(), BLOBS]
-    pipeline = pyxy.Pipeline(ASTRONAUT_SIGS, min_run=1, min_area=0, max_blocks=None)
+    pipeline = pyxy.Pipeline(ASTRONAUT_SIGS, rules="exact", min_run=1, min_area=0, max_blocks=None)
     expected = [list(pipeline.process(f)) for f in frames_]
     results: dict[int, list] = {}
 
@@ -499,24 +501,26 @@ def test_threads_share_one_pipeline() -> None:
 @given(scene=scenes(), opts=options)
 def test_pipeline_equals_oracle(scene: tuple[np.ndarray, pyxy.SignatureSet], opts: dict) -> None:
     frame, sigs = scene
-    expected = naive.process(frame, sigs, **opts)
-    assert list(pyxy.Pipeline(sigs, **opts).process(frame)) == expected
+    expected = naive.process(frame, sigs, **opts, rules="exact")
+    assert list(pyxy.Pipeline(sigs, rules="exact", **opts).process(frame)) == expected
     bgr = np.ascontiguousarray(frame[..., ::-1])
-    assert naive.process(bgr, sigs, channels="bgr", **opts) == expected
-    assert list(pyxy.Pipeline(sigs, channels="bgr", **opts).process(bgr)) == expected
+    assert naive.process(bgr, sigs, channels="bgr", **opts, rules="exact") == expected
+    assert list(pyxy.Pipeline(sigs, rules="exact", channels="bgr", **opts).process(bgr)) == expected
 
 
 @settings(max_examples=25)
 @given(scene=scenes(max_side=40), opts=options)
 def test_pipeline_equals_oracle_larger_frames(scene: tuple[np.ndarray, pyxy.SignatureSet], opts: dict) -> None:
     frame, sigs = scene
-    assert list(pyxy.Pipeline(sigs, **opts).process(frame)) == naive.process(frame, sigs, **opts)
+    assert list(pyxy.Pipeline(sigs, rules="exact", **opts).process(frame)) == naive.process(
+        frame, sigs, **opts, rules="exact"
+    )
 
 
 @given(scene=scenes(max_side=10), min_run=st.integers(1, 3), min_area=st.integers(0, 4))
 def test_blobs_equal_scipy_label(scene: tuple[np.ndarray, pyxy.SignatureSet], min_run: int, min_area: int) -> None:
     frame, sigs = scene
-    got = pyxy.Pipeline(sigs, min_run=min_run, min_area=min_area, max_blocks=None).process(frame)
+    got = pyxy.Pipeline(sigs, rules="exact", min_run=min_run, min_area=min_area, max_blocks=None).process(frame)
     assert as_boxes(got) == scipy_blobs(frame, sigs, "rgb", min_run, min_area)
 
 
@@ -563,7 +567,7 @@ def test_photographs(name: str, opts: dict) -> None:
     assert len(blocks) >= 2
     assert {b.signature for b in blocks} == set(sigs)
     bgr = np.ascontiguousarray(photo[..., ::-1])
-    assert pyxy.Pipeline(sigs, channels="bgr", **opts).process(bgr) == blocks
+    assert pyxy.Pipeline(sigs, rules="exact", channels="bgr", **opts).process(bgr) == blocks
 
 
 def test_astronaut_at_pixy_resolution() -> None:
@@ -605,7 +609,7 @@ def test_memory_layouts_give_the_same_blocks(photo: np.ndarray, name: str) -> No
     frame = layouts(photo)[name]
     assert np.array_equal(frame, photo)
     assert not frame.flags.c_contiguous or not frame.flags.writeable
-    pipeline = pyxy.Pipeline(ASTRONAUT_SIGS, min_run=1, min_area=0, max_blocks=None)
+    pipeline = pyxy.Pipeline(ASTRONAUT_SIGS, rules="exact", min_run=1, min_area=0, max_blocks=None)
     expected = pipeline.process(np.ascontiguousarray(photo))
     assert len(expected) > 10
     assert pipeline.process(frame) == expected
@@ -622,22 +626,22 @@ def test_strided_views_equal_their_copy(photo: np.ndarray, view: str) -> None:
     frame = photo[index]
     copy = np.ascontiguousarray(frame)
     opts = {"min_run": 1, "min_area": 0, "max_blocks": None}
-    blocks = pyxy.Pipeline(ASTRONAUT_SIGS, **opts).process(frame)
+    blocks = pyxy.Pipeline(ASTRONAUT_SIGS, rules="exact", **opts).process(frame)
     assert len(blocks) > 5
-    assert blocks == pyxy.Pipeline(ASTRONAUT_SIGS, **opts).process(copy)
-    assert list(blocks) == naive.process(copy, ASTRONAUT_SIGS, **opts)
+    assert blocks == pyxy.Pipeline(ASTRONAUT_SIGS, rules="exact", **opts).process(copy)
+    assert list(blocks) == naive.process(copy, ASTRONAUT_SIGS, **opts, rules="exact")
 
 
 def test_reversed_channel_view_with_bgr(photo: np.ndarray) -> None:
     bgr_view = photo[..., ::-1]  # a negative-stride channel axis
-    rgb = pyxy.Pipeline(ASTRONAUT_SIGS).process(photo)
+    rgb = pyxy.Pipeline(ASTRONAUT_SIGS, rules="exact").process(photo)
     assert len(rgb) > 5
-    assert pyxy.Pipeline(ASTRONAUT_SIGS, channels="bgr").process(bgr_view) == rgb
+    assert pyxy.Pipeline(ASTRONAUT_SIGS, rules="exact", channels="bgr").process(bgr_view) == rgb
 
 
 def test_frame_is_not_modified(photo: np.ndarray) -> None:
     frame = photo.copy()
-    pyxy.Pipeline(ASTRONAUT_SIGS).process(frame)
+    pyxy.Pipeline(ASTRONAUT_SIGS, rules="exact").process(frame)
     assert np.array_equal(frame, photo)
 
 

@@ -22,6 +22,8 @@ PALETTE = np.array([(0, 0, 0), (230, 120, 40), (200, 20, 20), (30, 40, 200), (12
 
 
 def all_blocks(frame: np.ndarray, **options: object) -> pyxy.Blocks:
+    """Every block; the exact components unless ``rules`` says otherwise."""
+    options.setdefault("rules", "exact")
     return pyxy.Pipeline(SIGS, max_blocks=None, **options).process(frame)  # type: ignore[arg-type]
 
 
@@ -32,8 +34,9 @@ def all_blocks(frame: np.ndarray, **options: object) -> pyxy.Blocks:
 @pytest.mark.parametrize(("min_run", "min_area"), [(1, 0), (2, 20), (3, 5)])
 def test_bands_give_the_single_pass_blocks_on_photos(threads: int, min_run: int, min_area: int) -> None:
     for frame in (load_rgb(ASTRONAUT), load_rgb(DATA / "rocket.jpg", 320), load_rgb(DATA / "retina.jpg", 400)):
-        one = all_blocks(frame, min_run=min_run, min_area=min_area)
-        assert all_blocks(frame, min_run=min_run, min_area=min_area, threads=threads) == one
+        for rules in ("exact", "pixy"):
+            one = all_blocks(frame, min_run=min_run, min_area=min_area, rules=rules)
+            assert all_blocks(frame, min_run=min_run, min_area=min_area, threads=threads, rules=rules) == one
 
 
 def test_bands_on_a_tall_1080p_frame_and_a_checkerboard() -> None:
@@ -105,6 +108,8 @@ def test_bands_property(cells: list[int], width: int, threads: int, min_run: int
     frame = PALETTE[index]
     one = all_blocks(frame, min_run=min_run, min_area=min_area)
     assert all_blocks(frame, min_run=min_run, min_area=min_area, threads=threads) == one
+    pixy = all_blocks(frame, min_run=min_run, min_area=min_area, rules="pixy")
+    assert all_blocks(frame, min_run=min_run, min_area=min_area, threads=threads, rules="pixy") == pixy
 
 
 # --------------------------------------------------------------------------- ROI
@@ -165,7 +170,7 @@ def test_orientation_and_axes_match_opencv_moments(degrees: int) -> None:
     frame = np.zeros((240, 320, 3), np.uint8)
     # cv2.ellipse turns clockwise in image coordinates: -degrees is counter-clockwise with y up.
     cv2.ellipse(frame, (160, 120), (70, 22), -degrees, 0, 360, (230, 20, 20), -1)
-    (block,) = pyxy.Pipeline(RED, min_run=1, orientation=True).process(frame)
+    (block,) = pyxy.Pipeline(RED, min_run=1, orientation=True, rules="exact").process(frame)
     angle, major, minor = moments_reference(pyxy.classify(frame, RED) == 1)
     assert block.angle == round(angle) or abs(block.angle - angle) <= 0.5 + 1e-9
     assert abs(((block.angle - degrees) + 90) % 180 - 90) <= 1
@@ -181,7 +186,9 @@ def test_shape_of_rectangle_disc_and_pixel() -> None:
     frame[10:20, 10:50] = (230, 20, 20)
     cv2.circle(frame, (70, 70), 15, (230, 20, 20), -1)
     frame[95, 95] = (230, 20, 20)
-    disc, rect, pixel = pyxy.Pipeline(RED, min_run=1, min_area=1, orientation=True).process(frame)  # by area
+    disc, rect, pixel = pyxy.Pipeline(RED, min_run=1, min_area=1, orientation=True, rules="exact").process(
+        frame
+    )  # by area
     assert (rect.area, disc.area, pixel.area) == (400, disc.area, 1)
     assert rect.density == 1.0
     assert rect.angle == 0
@@ -190,12 +197,14 @@ def test_shape_of_rectangle_disc_and_pixel() -> None:
     assert disc.density == pytest.approx(np.pi * 15**2 / 31**2, abs=0.02)
     assert (pixel.major, pixel.minor, pixel.elongation, pixel.angle) == (0.0, 0.0, 0.0, 0)
     # Without orientation=True plain blocks keep Pixy's angle 0.
-    assert all(b.angle == 0 for b in pyxy.Pipeline(RED, min_run=1, min_area=1).process(frame))
+    assert all(b.angle == 0 for b in pyxy.Pipeline(RED, min_run=1, min_area=1, rules="exact").process(frame))
 
 
 def test_shape_on_photo_blobs_matches_opencv_per_blob() -> None:
     frame = load_rgb(ASTRONAUT, 256)
-    blocks = pyxy.Pipeline(SIGS, min_run=1, min_area=30, max_blocks=None, orientation=True).process(frame)
+    blocks = pyxy.Pipeline(SIGS, min_run=1, min_area=30, max_blocks=None, orientation=True, rules="exact").process(
+        frame
+    )
     labels = pyxy.classify(frame, SIGS)
     checked = 0
     for slot in SIGS:

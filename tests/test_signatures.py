@@ -183,9 +183,9 @@ def test_disabled_signatures_give_no_blocks() -> None:
     frame = swatches(RGB_RED, RGB_ORANGE, RGB_GREEN)
     sigs = pyxy.SignatureSet({1: WARM, 2: RED, 3: GREEN})
     sigs.disable(1)
-    blocks = pyxy.Pipeline(sigs).process(frame)
+    blocks = pyxy.Pipeline(sigs, rules="exact").process(frame)
     assert sorted((b.signature, b.left) for b in blocks) == [(2, 0), (3, 12)]
-    assert list(blocks) == naive.process(frame, sigs)
+    assert list(blocks) == naive.process(frame, sigs, rules="exact")
 
 
 def test_equality() -> None:

@@ -78,7 +78,7 @@ def test_quality_bar(
     method: str,
 ) -> None:
     obj = scene.object(colour)
-    blocks = pyxy.Pipeline({1: taught[colour, method]}, max_blocks=None).process(images[lighting])
+    blocks = pyxy.Pipeline({1: taught[colour, method]}, max_blocks=None, rules="exact").process(images[lighting])
     assert len(blocks) >= 1
     assert iou(box_of(blocks[0]), obj.box) >= IOU_BAR
     object_area = int(np.count_nonzero(obj.alpha >= 0.5))
@@ -93,7 +93,7 @@ def test_taught_signatures_do_not_find_each_others_objects(
     # block is of its own signature, and there are no other sizeable blocks.
     sigs = pyxy.SignatureSet({slot: taught[name, "roi"] for slot, name in enumerate(COLOURS, 1)})
     for lighting, image in images.items():
-        blocks = pyxy.Pipeline(sigs, max_blocks=None).process(image)
+        blocks = pyxy.Pipeline(sigs, max_blocks=None, rules="exact").process(image)
         big = [b for b in blocks if (b.area or 0) >= 500]
         assert sorted(sigs.label(b.signature) for b in big) == sorted(COLOURS), lighting
         for b in big:
@@ -251,7 +251,7 @@ def test_mask_teach_finds_the_object(scene: Scene, images: dict[str, np.ndarray]
     obj = scene.object("cyan")
     sig = teach(images["base"], mask=obj.alpha >= 0.99)
     for image in images.values():
-        blocks = pyxy.Pipeline({1: sig}).process(image)
+        blocks = pyxy.Pipeline({1: sig}, rules="exact").process(image)
         assert iou(box_of(blocks[0]), obj.box) >= IOU_BAR
 
 
@@ -469,7 +469,7 @@ def test_astronaut_suit_apart_from_skin_hair_and_brown_tank(astronaut: np.ndarra
     # the orange suit (hue ~10 of 256) beside skin and hair (hue ~17-28, paler) and a
     # brown external tank (hue ~27) of similar hue.
     sig = teach(astronaut, **region)  # type: ignore[arg-type]
-    blocks = pyxy.Pipeline({1: sig}, max_blocks=None).process(astronaut)
+    blocks = pyxy.Pipeline({1: sig}, max_blocks=None, rules="exact").process(astronaut)
     assert iou(box_of(blocks[0]), SUIT) >= IOU_BAR
     classes = pyxy.classify(astronaut, {1: sig})
     assert selected_share(classes, CHEST) >= 0.95
@@ -484,7 +484,7 @@ def test_astronaut_flag_red_wraps_and_leaves_the_suit(astronaut: np.ndarray) -> 
     classes = pyxy.classify(astronaut, {1: sig})
     assert selected_share(classes, CHEST) <= 0.02
     # The three largest blocks are the stripes at the left edge.
-    stripes = pyxy.Pipeline({1: sig}).process(astronaut)[:3]
+    stripes = pyxy.Pipeline({1: sig}, rules="exact").process(astronaut)[:3]
     assert all(b.left <= 15 and b.right < 100 and (b.area or 0) >= 2000 for b in stripes)
 
 
@@ -498,7 +498,7 @@ def test_retina_point_teach_grows_to_the_black_border() -> None:
     assert iou((int(rxs.min()), int(rys.min()), int(rxs.max()), int(rys.max())), disc) >= 0.95
     assert not (region & ~lit).sum() > 0.02 * region.sum()
     sig = teach(image, point=(250, 250))
-    blocks = pyxy.Pipeline({1: sig}).process(image)
+    blocks = pyxy.Pipeline({1: sig}, rules="exact").process(image)
     assert iou(box_of(blocks[0]), disc) >= 0.95
     with pytest.raises(TeachError, match="black"):
         teach(image, roi=(0, 0, 30, 30))

@@ -360,7 +360,7 @@ def test_crossing_discs_in_rendered_frames_keep_their_ids(offset: int) -> None:
     # Two red discs (radius 9) cross head-on; offset 0: dead centre, they merge into one blob for
     # a few frames; 8: they merge while passing; 30: they pass clear. Wherever they are apart,
     # each disc's block must carry the index it started with.
-    tracker = Tracker(pyxy.Pipeline(bench.RENDER_SIGNATURES))
+    tracker = Tracker(pyxy.Pipeline(bench.RENDER_SIGNATURES, rules="exact"))
     apart_frames = 0
     for t in range(50):
         a = (40 + 5 * t, 100 - offset / 2)
@@ -626,7 +626,7 @@ def test_process_needs_a_pipeline_and_a_frame() -> None:
 
 
 def test_tracker_uses_the_given_pipeline_or_builds_one() -> None:
-    pipeline = pyxy.Pipeline(bench.RENDER_SIGNATURES, min_area=5)
+    pipeline = pyxy.Pipeline(bench.RENDER_SIGNATURES, min_area=5, rules="exact")
     assert Tracker(pipeline).pipeline is pipeline
     built = Tracker(bench.RENDER_SIGNATURES).pipeline
     assert isinstance(built, pyxy.Pipeline)
@@ -697,7 +697,7 @@ def test_thousand_frame_videos_id_switches_and_fragmentation(name: str, videos: 
 def test_thousand_rendered_frames_through_tracker_process(videos: dict) -> None:
     # The "frames" video, this time through Tracker.process: cv2 drawing -> Pipeline -> Tracker.
     scenario = videos["frames"]
-    tracker = Tracker(pyxy.Pipeline(bench.RENDER_SIGNATURES))
+    tracker = Tracker(pyxy.Pipeline(bench.RENDER_SIGNATURES, rules="exact"))
     counter = bench.MotCounter()
     for t in range(scenario.frames):
         out = tracker.process(scenario.render(t))
@@ -760,7 +760,7 @@ def test_cli_track_tracking_table_and_trails_video(
 
     out = tmp_path / "trails.avi"
     args = ["track", str(crossing_video), "--signatures", str(render_signatures), "--tracking", "--out", str(out)]
-    assert main(args) == 0
+    assert main([*args, "--rules", "exact"]) == 0  # the tracker on the exact blobs (the discs meet)
     captured = capsys.readouterr()
     header, *rows = captured.out.splitlines()
     assert header.split()[-2:] == ["index", "age"]

@@ -32,6 +32,7 @@ from pyxy.errors import (
     TeachError,
 )
 from pyxy.pipeline import Pipeline
+from pyxy.rules import RULES
 from pyxy.signatures import MAX_SIGNATURES, Signature, SignatureSet
 from pyxy.teach import teach
 from pyxy.tracker import Track, Tracker
@@ -42,6 +43,7 @@ __all__ = [
     "COLOR_CODE_MODES",
     "MAX_SIGNATURES",
     "RAW_BLOB_DTYPE",
+    "RULES",
     "Block",
     "Blocks",
     "DeviceError",

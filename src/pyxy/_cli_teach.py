@@ -25,7 +25,16 @@ from typing import Any
 
 import numpy as np
 
-from pyxy.cli import Console, UsageError, check_out_file, check_out_path, read_image, verb, write_image
+from pyxy.cli import (
+    Console,
+    UsageError,
+    add_rules_option,
+    check_out_file,
+    check_out_path,
+    read_image,
+    verb,
+    write_image,
+)
 from pyxy.errors import SignatureError, TeachError
 from pyxy.signatures import MAX_RANGE, MAX_SIGNATURES, Signature, SignatureSet
 
@@ -107,6 +116,7 @@ def _teach_arguments(parser: argparse.ArgumentParser) -> None:
         "--preview", metavar="PATH", default=None,
         help="also write the image with the selected pixels in colour and the rest dimmed to grey (.png, ...)",
     )  # fmt: skip
+    add_rules_option(parser)  # for the blocks reported with the new signature
 
 
 def _load_or_new(path: str) -> tuple[SignatureSet, bool]:
@@ -216,7 +226,7 @@ def teach_verb(args: argparse.Namespace, console: Console) -> int:
     selected = classify(frame, single) == slot
     n_selected = int(np.count_nonzero(selected))
     n_sample = int(np.count_nonzero(region))
-    blocks = Pipeline(single, max_blocks=None).process(frame)
+    blocks = Pipeline(single, max_blocks=None, rules=args.rules).process(frame)
     if args.preview is not None:
         write_image(args.preview, highlight(frame, selected, region), "--preview")
 

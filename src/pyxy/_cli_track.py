@@ -6,7 +6,8 @@ Data flow::
         image path  --read_image-------------> one RGB frame
         video path  --cv2.VideoCapture-------> BGR frames (count and fps from the file)
         camera "0"  --cv2.VideoCapture(0)----> BGR frames until --frames or Ctrl-C
-    --signatures FILE --load_signatures--> Pipeline(channels = the frames' order)
+    --signatures FILE --load_signatures--> Pipeline(channels = the frames' order, --rules:
+        pixy (default) Pixy's block rules after the exact blobs, or exact)
     per frame: Pipeline.process (timed) --> Blocks
         (--tracking: Tracker(pipeline).process instead, timed with the tracker:
          every block gets Pixy2's tracking index and age)
@@ -383,6 +384,7 @@ def _draw_tracking(
         "pyxy track clip.mp4 --signatures sigs.json --json > blocks.jsonl",
         "pyxy track 0 --signatures sigs.json --frames 300 --out camera.avi",
         "pyxy track clip.avi --signatures sigs.json --tracking --out trails.avi",
+        "pyxy track desk.png --signatures sigs.json --rules exact",
     ),
     arguments=_track_arguments,
 )
@@ -402,7 +404,12 @@ def track_verb(args: argparse.Namespace, console: Console) -> int:
             if source.kind != "image":
                 video_out = _VideoOut(args.out, source.fps, (source.width, source.height))
         pipeline = Pipeline(
-            sigs, channels=source.channels, min_run=args.min_run, min_area=args.min_area, max_blocks=args.max_blocks
+            sigs,
+            channels=source.channels,
+            min_run=args.min_run,
+            min_area=args.min_area,
+            max_blocks=args.max_blocks,
+            rules=args.rules,
         )
         tracking: bool = args.tracking
         tracker = Tracker(pipeline)
@@ -518,6 +525,7 @@ def track_verb(args: argparse.Namespace, console: Console) -> int:
         console.record({
             "type": "summary", "verb": "track", "input": source.name, "kind": source.kind,
             "width": source.width, "height": source.height, "frames": frames, "interrupted": interrupted,
+            "rules": args.rules,
             "blocks": total_blocks, "blocks_per_frame": round(per_frame, 3),
             "frame_us_median": round(median_us, 1), "frame_us_mean": round(statistics.fmean(times_us), 1),
             "wall_ms_per_frame": round(wall_s / frames * 1000, 3), "pixy_budget_us": PIXY_FRAME_BUDGET_US,

@@ -56,6 +56,8 @@ __all__ = [
     "Console",
     "UsageError",
     "Verb",
+    "add_pipeline_options",
+    "add_rules_option",
     "build_parser",
     "check_out_file",
     "main",
@@ -406,8 +408,26 @@ def add_out_option(parser: argparse.ArgumentParser, what: str) -> None:
     parser.add_argument("--out", metavar="PATH", default=None, help=what)
 
 
+_RULES_HELP = (
+    "'pixy' (default): report what a real Pixy reports, Pixy's block rules after the exact blobs (blobs 2 rows "
+    "tall or less dropped, boxes of one signature within 7 px merged, boxes inside other boxes deleted; the "
+    "distances scale with the frame, Pixy's are for 320x200); 'exact': the exact connected components"
+)
+
+
+def _add_rules(container: argparse._ActionsContainer) -> None:
+    from pyxy.rules import RULES
+
+    container.add_argument("--rules", choices=RULES, default="pixy", help=_RULES_HELP)
+
+
+def add_rules_option(parser: argparse.ArgumentParser) -> None:
+    """``--rules pixy|exact``: ``Pipeline(rules=...)``, Pixy's block rules (:mod:`pyxy.rules`) or the exact blobs."""
+    _add_rules(parser)
+
+
 def add_pipeline_options(parser: argparse.ArgumentParser, *, max_blocks: int | None = 100) -> None:
-    """``--min-run``, ``--min-area``, ``--max-blocks``: the Pipeline's options."""
+    """``--min-run``, ``--min-area``, ``--max-blocks``, ``--rules``: the Pipeline's options."""
     group = parser.add_argument_group("pipeline options")
     group.add_argument(
         "--min-run", type=_positive_int, default=2, metavar="PX",
@@ -422,6 +442,7 @@ def add_pipeline_options(parser: argparse.ArgumentParser, *, max_blocks: int | N
         "--max-blocks", type=_count_or_all, default=max_blocks, metavar="N",
         help=f"report at most N blocks, largest first, or 'all' (default {shown})",
     )  # fmt: skip
+    _add_rules(group)
 
 
 def read_image(path: str, argument: str = "--image") -> np.ndarray:
@@ -669,7 +690,7 @@ def demo(args: argparse.Namespace, console: Console) -> int:
     rows, cols = frame.shape[:2]
     console.detail(f"image {image_name}: {cols}x{rows} px; signatures {args.signatures or 'astronaut.json (bundled)'}")
 
-    options = {"min_run": args.min_run, "min_area": args.min_area}
+    options = {"min_run": args.min_run, "min_area": args.min_area, "rules": args.rules}
     pipeline = Pipeline(sigs, max_blocks=args.max_blocks, **options)
     first_us, median_us = _time_frames(pipeline.process, frame, args.frames)
     console.detail(f"first frame {format_time_us(first_us)} (includes loading or compiling numba kernels)")
@@ -694,6 +715,7 @@ def demo(args: argparse.Namespace, console: Console) -> int:
             "signatures": {str(slot): label for slot, label in enabled},
             "min_run": args.min_run,
             "min_area": args.min_area,
+            "rules": args.rules,
             "blocks_found": len(every),
             "blocks_reported": len(shown),
             "frames_timed": args.frames,

@@ -7,6 +7,9 @@ Data flow::
         check_frame                   H x W x 3 uint8, any strides
         _kernels.blobs.find_blobs     classify + runs + assembly, one fused pass
                                       (min_area applied here)
+        rules                         rules="pixy": Pixy's block rules (drops, merges,
+                                      deletions; pyxy.rules), as the firmware does
+                                      before its colour codes
         colorcodes                    colour-code blobs -> code blocks (if any)
         _kernels.select               order, max_blocks_per_signature, max_blocks
         -> Blocks
@@ -34,6 +37,7 @@ from pyxy.blocks import BLOCK_DTYPE, Blocks
 from pyxy.color import Channels, colour_table
 from pyxy.colorcodes import COLOR_CODE_MODES, ColorCodeMode, combine_color_codes
 from pyxy.errors import FrameError, ParameterError, ParameterTypeError
+from pyxy.rules import BlockRules, Rules, check_rules
 from pyxy.signatures import SignatureSet, as_signature_set
 
 __all__ = ["Pipeline", "select_blocks"]
@@ -130,6 +134,17 @@ class Pipeline:
         cross band borders are stitched. The blocks are identical to
         ``threads=1``; only tall frames gain, and only when the cores are
         free (a busy second core makes two threads slower than one).
+    rules:
+        ``"pixy"`` (default): report what a real Pixy reports. After the
+        exact connected components, the firmware's block stage runs (the
+        same kernel as :mod:`pyxy.firmware`'s): blobs 2 rows tall or less
+        are dropped, boxes of one signature within 7 px of each other are
+        merged until nothing merges, and boxes inside another box are
+        deleted; then colour codes and the caps. The distances scale with
+        the frame size (Pixy counts in 320x200; see :mod:`pyxy.rules`). A
+        merged block's area, centroid and moments are the sums over its
+        parts. ``"exact"``: the exact 4-connected components, as OpenCV or
+        ``scipy.ndimage.label`` find them.
 
     Examples
     --------
@@ -154,6 +169,7 @@ class Pipeline:
         roi: tuple[int, int, int, int] | None = None,
         orientation: bool = False,
         threads: int = 1,
+        rules: Rules = "pixy",
     ) -> None:
         self._channels = check_channels(channels)
         self._min_run = check_int(min_run, "min_run", minimum=1)
@@ -172,6 +188,12 @@ class Pipeline:
         if not isinstance(orientation, (bool, np.bool_)):
             raise ParameterTypeError(f"orientation must be True or False, got {describe(orientation)}")
         self._orientation = bool(orientation)
+        self._rules: Rules = check_rules(rules)
+        self._block_rules = (
+            BlockRules(min_area=self._min_area, max_blocks_per_signature=self._max_per_sig, color_codes=self._cc_mode)
+            if self._rules == "pixy"
+            else None
+        )
         self.signatures = signatures
         # The kernel's buffers, reused between frames of one shape (so a
         # frame allocates nothing in the kernel); a thread that finds them
@@ -203,6 +225,11 @@ class Pipeline:
     orientation = property(lambda self: self._orientation, doc="Whether plain blocks get their major axis angle.")
 
     @property
+    def rules(self) -> Rules:
+        """``"pixy"``: Pixy's block rules after the exact components; ``"exact"``: the exact components."""
+        return self._rules
+
+    @property
     def table_nbytes(self) -> int:
         """Bytes of colour-classification tables this pipeline holds (its signature boxes: at most 49)."""
         return self._table.nbytes
@@ -229,10 +256,10 @@ class Pipeline:
         region = self._region(frame)
         if self._scratch_lock.acquire(blocking=False):
             try:
-                return self._select(self._find(frame, region, self._scratch_for(region)))
+                return self._select(self._find(frame, region, self._scratch_for(region)), frame)
             finally:
                 self._scratch_lock.release()
-        return self._select(self._find(frame, region, self._new_scratch(region)))
+        return self._select(self._find(frame, region, self._new_scratch(region)), frame)
 
     def _region(self, frame: np.ndarray) -> tuple[int, int, int, int]:
         """``(x0, x1, y0, y1)`` of the pixels to process in ``frame``."""
@@ -283,7 +310,9 @@ class Pipeline:
             )
         return out[:n]
 
-    def _select(self, raw: np.ndarray) -> Blocks:
+    def _select(self, raw: np.ndarray, frame: np.ndarray) -> Blocks:
+        if self._block_rules is not None and len(raw):  # before the colour codes, as in the firmware
+            raw = self._block_rules.apply(raw, frame.shape[1], frame.shape[0], self._cc_signatures)
         if self._cc_mode == "only" or (self._cc_mode != "disabled" and self._cc_signatures):
             raw = combine_color_codes(raw, self._cc_signatures, self._cc_mode, self._cc_distance)
         # raw is the kernel's (or the colour-code stage's) contiguous record array already.
@@ -297,5 +326,5 @@ class Pipeline:
             f"min_area={self._min_area}, max_blocks={self._max_blocks}, "
             f"max_blocks_per_signature={self._max_per_sig}, color_codes={self._cc_mode!r}, "
             f"color_code_distance={self._cc_distance}, roi={self._roi}, orientation={self._orientation}, "
-            f"threads={self._threads})"
+            f"threads={self._threads}, rules={self._rules!r})"
         )

@@ -5,6 +5,8 @@ Data flow::
     --source IMAGE|VIDEO|CAMERA_INDEX --(track's _open_source)--> frames (an image repeats,
         a video starts again at its end, a camera runs)
     each frame, at Pixy's rate (50 Hz Pixy 1, 60 Hz Pixy2), scaled to 320x200 / 316x208 (or --size):
+        Pipeline(rules=--rules): Pixy's block rules by default, so no block lies inside
+        another, as on the camera (--rules exact: the exact components)
         pixy2:       Tracker(Pipeline).process --> Pixy2Device.new_frame(blocks, image)
                      (after changeProg("line"): line_features(frame), from pyxy.line)
                      a server thread: link --> requests --> replies --> link
@@ -29,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from pyxy.cli import Console, UsageError, load_signatures, verb
+from pyxy.cli import Console, UsageError, add_rules_option, load_signatures, verb
 from pyxy.devices.emulator import (
     PIXY1_FPS,
     PIXY1_FRAME_SIZE,
@@ -77,6 +79,7 @@ def _emulate_arguments(parser: argparse.ArgumentParser) -> None:
         "--size", type=_size, metavar="WxH", help="scale frames to this size (default 316x208 Pixy2, 320x200 Pixy 1)"
     )
     parser.add_argument("--frames", type=_positive, metavar="N", help="stop after N frames (default: until Ctrl-C)")
+    add_rules_option(parser)
 
 
 class _Frames:
@@ -145,7 +148,8 @@ def _open_link(args: argparse.Namespace, console: Console) -> tuple[Link, Any]:
         "Run the Pixy pipeline on an image, a video or a camera at Pixy's frame rate and serve the "
         "results as a Pixy2 (answering requests: blocks with tracking index and age, version, "
         "resolution, fps, lamp, LED, servos) or a Pixy 1 (streaming frames) would, so host programs "
-        "can be tested without the camera. --pty prints the pseudo-terminal's path on stdout's first line."
+        "can be tested without the camera. The blocks follow Pixy's block rules (--rules pixy, the default), "
+        "as the camera's firmware reports them. --pty prints the pseudo-terminal's path on stdout's first line."
     ),
     examples=(
         "pyxy emulate --source scene.png --pty",
@@ -163,7 +167,7 @@ def emulate_verb(args: argparse.Namespace, console: Console) -> int:
     size = args.size or (PIXY2_FRAME_SIZE if wire is None else PIXY1_FRAME_SIZE)
     sigs = load_signatures(args.signatures)
     frames = _Frames(args.source)
-    pipeline = Pipeline(sigs, channels=frames.channels)
+    pipeline = Pipeline(sigs, channels=frames.channels, rules=args.rules)
     link, close = _open_link(args, console)
     device = Pixy2Device(resolution=size, fps=fps) if wire is None else None
     server = Pixy2Server(link, device) if device is not None else None
