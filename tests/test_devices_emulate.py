@@ -2,18 +2,21 @@
 
 from __future__ import annotations
 
+import struct
 import subprocess
 import sys
-from collections.abc import Iterator
+import time
+from collections.abc import Iterator, Sequence
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+import pyxy
 from pyxy import sample
 from pyxy.cli import main
-from pyxy.devices import Pixy1Reader, Pixy2
+from pyxy.devices import Pixy1Reader, Pixy2, SerialLink
 from pyxy.devices.emulator import line_features
 from pyxy.errors import DeviceTimeout
 from pyxy.pipeline import Pipeline
@@ -28,6 +31,11 @@ def _expected(size: tuple[int, int]) -> list[tuple[int, ...]]:
     frame = cv2.resize(sample.astronaut(), size, interpolation=cv2.INTER_AREA)
     blocks = Pipeline(sample.astronaut_signatures()).process(frame)
     return [(b.signature, b.x, b.y, b.width, b.height, b.angle) for b in blocks]
+
+
+def _stop(process: subprocess.Popen[str]) -> None:
+    process.kill()
+    process.communicate(timeout=10)
 
 
 def _start(*args: str) -> tuple[subprocess.Popen[str], str]:
@@ -121,6 +129,9 @@ def test_emulate_in_process_for_a_few_frames(capsys: pytest.CaptureFixture[str])
     out, err = capsys.readouterr()
     assert out.splitlines()[0].startswith("/dev/")
     assert "done: 3 frames" in err
+    argv = ["emulate", "--protocol", "pixy1-spi", "--source", IMAGE, "--pty", "--frames", "2", "--rules", "exact"]
+    assert main(argv) == 0
+    assert "done: 2 frames" in capsys.readouterr().err
 
 
 def test_line_features_follow_a_dark_line() -> None:
@@ -146,3 +157,174 @@ def test_emulate_loops_a_video(tmp_path: Path, capsys: pytest.CaptureFixture[str
     argv = ["emulate", "--protocol", "pixy1-uart", "--source", path, "--pty", "--frames", "8"]
     assert main(argv) == 0
     assert "done: 8 frames" in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------- what a camera would send
+
+#: One broad signature on the photograph: the exact components nest (the suit's
+#: box holds the blobs of its folds and shadows), Pixy's rules leave none inside another.
+BROAD = pyxy.Signature(hue=(0, 30), saturation=(80, 255), label="broad")
+
+
+def _inside(a: pyxy.Block, b: pyxy.Block) -> bool:
+    return b.left <= a.left and a.right <= b.right and b.top <= a.top and a.bottom <= b.bottom
+
+
+def _enclosed(blocks: Sequence[pyxy.Block]) -> list[tuple[int, int]]:
+    return [(i, j) for i, a in enumerate(blocks) for j, b in enumerate(blocks) if i != j and _inside(a, b)]
+
+
+@pytest.fixture
+def broad_emulator(tmp_path: Path) -> Iterator[str]:
+    """``pyxy emulate`` (Pixy2, its default rules) with the broad signature; the pty's path."""
+    path = tmp_path / "broad.json"
+    pyxy.SignatureSet({1: BROAD}).save(path)
+    process, pty = _start("--protocol", "pixy2", "--frames", "100000", "--signatures", str(path))
+    try:
+        yield pty
+    finally:
+        _stop(process)
+
+
+def test_no_block_the_emulated_pixy2_reports_lies_inside_another(broad_emulator: str) -> None:
+    import cv2
+
+    frame = cv2.resize(sample.astronaut(), (316, 208), interpolation=cv2.INTER_AREA)
+    assert _enclosed(Pipeline({1: BROAD}, rules="exact").process(frame)[:18])  # the exact blobs nest here
+    with Pixy2.open_serial(broad_emulator, 115200, timeout=20.0) as pixy:
+        for _ in range(5):
+            blocks = pixy.get_blocks()
+            assert len(blocks) >= 5
+            assert _enclosed(blocks) == []
+
+
+def test_no_block_the_emulated_pixy1_sends_lies_inside_another(tmp_path: Path) -> None:
+    import cv2
+
+    frame = cv2.resize(sample.astronaut(), (320, 200), interpolation=cv2.INTER_AREA)
+    assert _enclosed(Pipeline({1: BROAD}, rules="exact").process(frame))  # the exact blobs nest here
+    path = tmp_path / "broad.json"
+    pyxy.SignatureSet({1: BROAD}).save(path)
+    process, pty = _start(
+        "--protocol", "pixy1-uart", "--baud", "115200", "--frames", "100000", "--signatures", str(path)
+    )
+    try:
+        with Pixy1Reader.open_serial(pty, 115200, timeout=20.0) as reader:
+            frames = [reader.read_frame() for _ in range(6)]
+        for frame in frames[1:]:  # the first may have been joined mid-frame
+            assert frame.blocks
+            assert _enclosed(frame.blocks) == []
+    finally:
+        _stop(process)
+
+
+# What the Pixy2 host libraries accept as the reply to each request the emulator serves, read
+# off their code: charmedlabs/pixy2, src/host/arduino/libraries/Pixy2 (TPixy2.h, Pixy2CCC.h,
+# Pixy2Line.h, Pixy2Video.h; libpixyusb2 shares them), and what the firmware sends
+# (src/device/main_m4/src: serial.cpp, exec.cpp, progline.cpp). Columns: the program the request
+# needs, the request, the reply type, the payload length (an int, "blocks": n * 14 bytes,
+# "features": (type, length, data) items), where it comes from. The firmware sends the same:
+# serial.cpp ser_sendResult (4 bytes), the version's 16 bytes, the resolution's 4.
+_R = 0x01  # PIXY_TYPE_RESPONSE_RESULT; the libraries read its 4 bytes as the (u)int32 result
+# fmt: off
+HOST_LIBRARY_REPLIES: list[tuple[str, p2.Request, int, int | str, str]] = [
+    ("any", p2.GetVersion(), 0x0F, 16, "TPixy2.h getVersion: PIXY_TYPE_RESPONSE_VERSION as struct Version"),
+    ("any", p2.GetResolution(), 0x0D, 4, "TPixy2.h getResolution: RESPONSE_RESOLUTION, u16 width, height"),
+    ("any", p2.GetFPS(), _R, 4, "TPixy2.h getFPS: m_type == RESULT && m_length == 4"),
+    ("any", p2.SetCameraBrightness(80), _R, 4, "TPixy2.h setCameraBrightness: the result at m_buf"),
+    ("any", p2.SetServos(500, 500), _R, 4, "TPixy2.h setServos: m_type == RESULT && m_length == 4"),
+    ("any", p2.SetLED(1, 2, 3), _R, 4, "TPixy2.h setLED: m_type == RESULT && m_length == 4"),
+    ("any", p2.SetLamp(0, 0), _R, 4, "TPixy2.h setLamp: m_type == RESULT && m_length == 4"),
+    ("color_connected_components", p2.GetBlocks(0xFF, 255), 0x21, "blocks",
+        "Pixy2CCC.h getBlocks: CCC_RESPONSE_BLOCKS, m_length / sizeof(Block) blocks of 14 bytes"),
+    ("line_tracking", p2.GetFeatures(0, 0x07), 0x31, "features",
+        "Pixy2Line.h getFeatures: LINE_RESPONSE_GET_FEATURES, (type, length, data) items"),
+    ("line_tracking", p2.SetMode(0), _R, 4, "Pixy2Line.h setMode: m_type == RESULT && m_length == 4"),
+    ("line_tracking", p2.SetNextTurn(0), _R, 4, "Pixy2Line.h setNextTurn: the same test"),
+    ("line_tracking", p2.SetDefaultTurn(0), _R, 4, "Pixy2Line.h setDefaultTurn: the same test"),
+    ("line_tracking", p2.SetVector(0), _R, 4, "Pixy2Line.h setVector: the same test"),
+    ("line_tracking", p2.ReverseVector(), _R, 4, "Pixy2Line.h reverseVector: the same test (a vector is seen)"),
+    ("video", p2.GetRGB(10, 10, True), _R, 4, "Pixy2Video.h getRGB: m_type == RESULT && m_length == 4"),
+]
+# fmt: on
+#: changeProg: "TPixy2.h changeProg: the int32 result at m_buf, asked again until it is > 0", and the
+#: firmware's exec_runProgName: 0 while the named program is not running yet, 1 once it runs.
+CHANGE_PROG_REPLY = (0x01, 4)
+_FEATURE_SIZES = {1: 6, 2: 28, 4: 4}  # Pixy2Line.h: sizeof(Vector), sizeof(Intersection), sizeof(Barcode)
+
+
+def _recv_packet(link: SerialLink, deadline: float) -> tuple[int, bytes]:
+    """A reply read as TPixy2::recvPacket reads it: the 0xc1af sync, type, length, checksum, payload."""
+    data = bytearray()
+
+    def need(n: int) -> None:
+        while len(data) < n:
+            assert time.monotonic() < deadline, "no reply"
+            data.extend(link.read(4096, 0.05))
+
+    need(2)
+    while data[:2] != b"\xaf\xc1":
+        del data[0]
+        need(2)
+    need(6)
+    kind, length, checksum = data[2], data[3], struct.unpack_from("<H", data, 4)[0]
+    need(6 + length)
+    payload = bytes(data[6 : 6 + length])
+    assert sum(payload) & 0xFFFF == checksum
+    assert len(data) == 6 + length, "more than one reply to one request"
+    return kind, payload
+
+
+def _exchange(link: SerialLink, request: p2.Request, timeout: float = 20.0) -> tuple[int, bytes]:
+    link.write(p2.encode(request, checksum=False))  # as the Arduino library sends: ae c1, no checksum
+    return _recv_packet(link, time.monotonic() + timeout)
+
+
+def _change_prog(link: SerialLink, name: str) -> list[int]:
+    """changeProg polled as TPixy2.h polls it; the results, every reply a 4-byte RESULT."""
+    results: list[int] = []
+    while not results or results[-1] <= 0:
+        kind, payload = _exchange(link, p2.ChangeProg(name))
+        assert (kind, len(payload)) == CHANGE_PROG_REPLY, (kind, payload)
+        results.append(struct.unpack("<i", payload)[0])
+        assert len(results) < 1000
+    return results
+
+
+def test_every_request_gets_a_reply_the_host_libraries_accept(broad_emulator: str) -> None:
+    link = SerialLink(broad_emulator, 115200)
+    try:
+        running = "color_connected_components"
+        for program in ("color_connected_components", "line_tracking", "video"):
+            if program != running:
+                results = _change_prog(link, program)
+                assert results[-1] == 1, results  # 0 while it changes, then 1
+                assert set(results[:-1]) == {0}, results
+                assert len(results) >= 2, results
+                running = program
+            assert _change_prog(link, program) == [1]  # running: positive at once
+            for needs, request, kind, length, source in HOST_LIBRARY_REPLIES:
+                if needs not in ("any", program):
+                    continue
+                while True:
+                    got_kind, payload = _exchange(link, request)
+                    if got_kind == 0x03 and payload == b"\xfe" and isinstance(request, (p2.GetBlocks, p2.GetFeatures)):
+                        continue  # busy: no new frame yet, polled as the libraries poll
+                    break
+                assert got_kind == kind, (request, got_kind, payload, source)
+                if length == "blocks":
+                    assert payload, source
+                    assert len(payload) % 14 == 0, source
+                elif length == "features":
+                    offset = 0
+                    while offset < len(payload):
+                        item, size = payload[offset], payload[offset + 1]
+                        assert size % _FEATURE_SIZES[item] == 0, source
+                        offset += 2 + size
+                    assert offset == len(payload), source
+                else:
+                    assert len(payload) == length, (request, payload, source)
+        kind, payload = _exchange(link, p2.ChangeProg("nonesuch"))
+        assert (kind, payload) == (0x03, b"\xfd")  # serial.cpp: no such program, SER_ERROR_INVALID_REQUEST
+    finally:
+        link.close()

@@ -98,15 +98,15 @@ def test_frames_dropped_when_the_host_is_slow(served: tuple[Pixy2, Pixy2Device])
     assert device.stats.frames_dropped == 4
 
 
-def test_change_prog_and_line_calls_retry_program_changing(served: tuple[Pixy2, Pixy2Device]) -> None:
+def test_change_prog_polls_until_the_program_runs_and_line_calls_work(served: tuple[Pixy2, Pixy2Device]) -> None:
     pixy, device = served
     device.prog_changing_replies = 3
-    assert pixy.change_prog("line") == 0
-    assert pixy.resolution == (79, 52)  # refreshed after 3 "program changing" answers
-    assert pixy.stats.prog_changing == 3
+    assert pixy.change_prog("line") == 1  # 0 for the request that starts it and the 3 during the change
+    assert pixy.stats.prog_changing == 4
+    assert pixy.resolution == (79, 52)  # refreshed once the line program runs
+    assert pixy.change_prog("line_tracking") == 1  # running already: no change
+    assert pixy.stats.prog_changing == 4
     features = p2.FeaturesReply(vectors=(p2.Vector(1, 2, 3, 4, index=7),))
-    device.new_frame([], features=features)
-    device.prog_changing_replies = 2
     device.new_frame([], features=features)
     assert pixy.get_main_features() == features
     pixy.set_mode(p2.LineMode.LINE_MODE_WHITE_LINE)
@@ -115,7 +115,7 @@ def test_change_prog_and_line_calls_retry_program_changing(served: tuple[Pixy2, 
     pixy.set_vector(7)
     pixy.reverse_vector()
     assert (device.line_mode, device.next_turn, device.default_turn, device.vector) == (0x80, -90, 45, 7)
-    device.new_frame([])
+    device.new_frame([], features=p2.FeaturesReply())  # nothing to follow in this frame
     assert pixy.get_all_features() == p2.FeaturesReply()
     with pytest.raises(DeviceError) as info:
         pixy.reverse_vector()  # no vector in the latest frame
@@ -129,7 +129,7 @@ def test_unsupported_request_is_a_device_error(served: tuple[Pixy2, Pixy2Device]
     assert info.value.code is p2.ErrorCode.SER_ERROR_TYPE_UNSUPPORTED
     with pytest.raises(DeviceError) as info:
         pixy.change_prog("nonesuch")
-    assert info.value.code == -1
+    assert info.value.code == p2.ErrorCode.SER_ERROR_INVALID_REQUEST  # serial.cpp: no program of that name
 
 
 def test_get_rgb(served: tuple[Pixy2, Pixy2Device]) -> None:
@@ -143,6 +143,29 @@ def test_get_rgb(served: tuple[Pixy2, Pixy2Device]) -> None:
     assert abs(green - 127.5) <= 1
     with pytest.raises(DeviceError):
         pixy.get_rgb(400, 10)
+
+
+def test_requests_during_a_program_change(served: tuple[Pixy2, Pixy2Device]) -> None:
+    # The firmware: changeProg answers 0 until the program runs; the camera's
+    # own requests are answered; getResolution and the program's requests
+    # meet "program changing", which the client retries until the program runs.
+    pixy, device = served
+    device.prog_changing_replies = 2
+    pixy._call(p2.ChangeProg("video"), p2.ResultReply)  # starts the change, answered 0
+    assert device.program == "color_connected_components"
+    assert pixy.get_fps() == 60  # during the change, answered
+    assert pixy.get_resolution() == (316, 208)  # "program changing" once, then the video program runs
+    assert pixy.stats.prog_changing == 1
+    assert device.program == "video"
+
+
+def test_a_program_change_the_host_does_not_wait_for_is_a_timeout(served: tuple[Pixy2, Pixy2Device]) -> None:
+    pixy, device = served
+    device.prog_changing_replies = 10**9  # a program that never starts
+    pixy.timeout = 0.2
+    with pytest.raises(DeviceTimeout, match="did not start"):
+        pixy.change_prog("line")
+    assert pixy.stats.prog_changing > 1
 
 
 def test_arguments_are_checked() -> None:

@@ -14,8 +14,11 @@ Data flow::
 semantics: "busy" when no frame came since the last getBlocks (or
 getFeatures), the block limit (``max_blocks``, 18 per reply), the signature
 map, blocks in the order given (the pipeline's: largest first), frames
-dropped when the host asks more slowly than frames come, and "program
-changing" on the request after a changeProg.
+dropped when the host asks more slowly than frames come, and changeProg as
+the firmware answers it (``exec_runProgName``): a RESULT of 0 while the
+program is changing and 1 once the named program runs, which the host
+libraries poll for (:class:`Pixy2Device` says what the requests during a
+change get).
 
 ``pyxy emulate`` (``pyxy.devices._cli_emulate``) drives these from frames
 at Pixy's frame rate on a real serial port or a pseudo-terminal.
@@ -52,9 +55,12 @@ PIXY2_FPS = 60
 PIXY1_FRAME_SIZE = (320, 200)
 PIXY2_FRAME_SIZE = (316, 208)
 _LINE_FRAME_SIZE = (79, 52)
-#: The programs changeProg can pick, by the name it matches a prefix of (Pixy2 firmware 3.0).
+#: The programs changeProg can pick (Pixy2 firmware 3.0), sorted by name as the firmware sorts its table:
+#: changeProg takes the first one its name is a prefix of.
 PROGRAMS = ("color_connected_components", "line_tracking", "video")
 _IDLE = b"\x00\x00\x00\x00"  # two idle words end a frame for any decoder (one could be a checksum)
+# Requests the firmware's serial.cpp answers itself, while any program (or none) runs.
+_CAMERA_REQUESTS = (p2.GetVersion, p2.GetFPS, p2.SetCameraBrightness, p2.SetServos, p2.SetLED, p2.SetLamp)
 
 
 @dataclass(slots=True)
@@ -97,8 +103,15 @@ class Pixy2Device:
     resolution:
         Colour tracking's frame size (getResolution; line tracking answers 79x52).
     prog_changing_replies:
-        Requests answered "program changing" after each changeProg (as a real
-        Pixy2 does while it switches; 0 for none).
+        How many requests after the changeProg that starts a program change
+        still find the program changing (a real Pixy2 takes a while to
+        switch; 0: it runs from the next request). During the change
+        changeProg answers RESULT 0 (1 once the program runs); getResolution
+        and the program's own requests (getBlocks, the line and video
+        calls) answer ERROR "program changing", which the host libraries
+        retry (on the camera getResolution does so, and the program's
+        requests get no answer until it runs); the camera's own requests
+        (version, FPS, brightness, servos, LED, lamp) are answered.
 
     Attributes
     ----------
@@ -133,9 +146,11 @@ class Pixy2Device:
         self._blocks: list[Block] = []
         self._image: np.ndarray | None = None
         self._features = p2.FeaturesReply()
+        self._features_frame = 0  # number of the latest frame with line features
         self._blocks_served = 0  # frame number the last getBlocks answered
         self._features_served = 0
-        self._changing = 0
+        self._changing = 0  # requests left that find the program changing
+        self._next_program: str | None = None  # the program a change is switching to
 
     def new_frame(
         self,
@@ -143,7 +158,12 @@ class Pixy2Device:
         image: np.ndarray | None = None,
         features: p2.FeaturesReply | None = None,
     ) -> None:
-        """A new frame is ready: its blocks (with index and age), its RGB image (for getRGB), its line features."""
+        """A new frame is ready: its blocks (with index and age), its RGB image (for getRGB), its line features.
+
+        ``features`` is None for a frame line tracking did not see (colour
+        tracking ran): getFeatures and reverseVector keep to the latest frame
+        that has them.
+        """
         blocks = list(blocks)
         with self._lock:
             if self._frame and self._blocks_served != self._frame:
@@ -153,7 +173,9 @@ class Pixy2Device:
             self._blocks = blocks
             if image is not None:
                 self._image = image
-            self._features = features if features is not None else p2.FeaturesReply()
+            if features is not None:
+                self._features = features
+                self._features_frame = self._frame
 
     def handle(self, request: p2.Packet) -> p2.Reply | None:
         """The reply to one request; ``None`` for a packet a host would not send (a reply)."""
@@ -163,10 +185,35 @@ class Pixy2Device:
             self.stats.requests += 1
             name = type(request).__name__
             self.stats.by_type[name] = self.stats.by_type.get(name, 0) + 1
-            if self._changing:
-                self._changing -= 1
-                return p2.ErrorReply(p2.ErrorCode.SER_ERROR_PROG_CHANGING)
+            if self._next_program is not None:
+                if self._changing > 0:
+                    self._changing -= 1
+                    return self._while_changing(request)
+                self.program, self._next_program = self._next_program, None  # it runs from this request on
             return self._answer(request)
+
+    def _change_prog(self, request: p2.ChangeProg) -> p2.Reply:
+        # exec_runProgName: the first program (by name) that the request's name
+        # is a prefix of (strncmp over strlen(name): "" names the first);
+        # the result is whether it is the one running (1) or not yet (0).
+        matches = [p for p in PROGRAMS if p.startswith(request.name)]
+        if not matches:
+            return p2.ErrorReply(p2.ErrorCode.SER_ERROR_INVALID_REQUEST)  # serial.cpp: res < 0
+        wanted = matches[0]
+        if wanted == self.program:
+            self._next_program = None  # asking for the running program again ends a change
+            return p2.ResultReply(1)
+        if wanted != self._next_program:
+            self._next_program = wanted
+            self._changing = self.prog_changing_replies
+        return p2.ResultReply(0)
+
+    def _while_changing(self, request: p2.Request) -> p2.Reply:
+        if isinstance(request, p2.ChangeProg):
+            return self._change_prog(request)
+        if isinstance(request, _CAMERA_REQUESTS):  # answered by the camera, whatever the program
+            return self._answer(request)
+        return p2.ErrorReply(p2.ErrorCode.SER_ERROR_PROG_CHANGING)
 
     def _answer(self, request: p2.Request) -> p2.Reply:
         ok = p2.ResultReply(0)
@@ -188,13 +235,7 @@ class Pixy2Device:
         elif isinstance(request, p2.SetCameraBrightness):
             self.brightness = request.brightness
         elif isinstance(request, p2.ChangeProg):
-            matches = [p for p in PROGRAMS if p.startswith(request.name)] if request.name else []
-            if not matches:
-                return p2.ResultReply(-1)
-            if matches[0] != self.program:
-                self.program = matches[0]
-                self._changing = self.prog_changing_replies
-            return ok
+            return self._change_prog(request)
         elif isinstance(request, p2.GetFeatures):
             return self._get_features()
         elif isinstance(request, p2.SetMode):
@@ -229,10 +270,10 @@ class Pixy2Device:
     def _get_features(self) -> p2.Reply:
         if self.program != "line_tracking":
             return p2.ErrorReply(p2.ErrorCode.SER_ERROR_TYPE_UNSUPPORTED)
-        if self._frame == self._features_served:
+        if self._features_frame == self._features_served:
             self.stats.busy += 1
             return p2.ErrorReply(p2.ErrorCode.SER_ERROR_BUSY)
-        self._features_served = self._frame
+        self._features_served = self._features_frame
         return self._features
 
     def _get_rgb(self, request: p2.GetRGB) -> p2.Reply:

@@ -6,6 +6,8 @@ Data flow (one call)::
     link.read (until the deadline) --pixy2.Parser.feed--> packets
         the expected reply          -> returned (blocks, a version, a result, ...)
         ERROR "program changing"    -> the request is sent again (every call, line calls too)
+        changeProg RESULT 0         -> asked again until the result is positive: the
+                                       program runs (as the host libraries poll)
         ERROR "busy" (getBlocks,    -> asked again after a short pause, until new data
               getFeatures)             or the deadline
         other ERROR codes           -> DeviceError(code=ErrorCode...)
@@ -211,10 +213,38 @@ class Pixy2:
     def change_prog(self, name: str) -> int:
         """Run the first program whose name starts with ``name`` ("color_connected", "line", "video").
 
-        Returns the device's (non-negative) result and refreshes
-        :attr:`resolution`, which changes with the program.
+        Pixy2 answers changeProg with 0 while the program is changing and a
+        positive result once it runs; this asks again (counted in
+        ``stats.prog_changing``) until then, within :attr:`timeout`.
+        Returns that result and refreshes :attr:`resolution`, which changes
+        with the program.
+
+        Raises
+        ------
+        DeviceError
+            No program has such a name (``SER_ERROR_INVALID_REQUEST``).
+        DeviceTimeout
+            The program did not start within the timeout.
         """
-        result = self._result(p2.ChangeProg(name), f"changeProg({name!r})")
+        deadline = time.monotonic() + self.timeout
+        what = f"changeProg({name!r})"
+        late = f"Pixy2 {what}: the program did not start within {self.timeout:g} s"
+        polls = 0
+        while True:
+            try:
+                result = self._result(p2.ChangeProg(name), what, deadline)
+            except DeviceTimeout:
+                if polls:  # it answered "changing" until the time was up
+                    raise DeviceTimeout(late) from None
+                raise
+            if result > 0:
+                break
+            polls += 1
+            self.stats.prog_changing += 1
+            if time.monotonic() >= deadline:
+                self.stats.timeouts += 1
+                raise DeviceTimeout(late)
+            self._pause(deadline)
         self.get_resolution()
         return result
 
@@ -259,8 +289,8 @@ class Pixy2:
 
     # ------------------------------------------------------------------ the exchange
 
-    def _result(self, request: p2.Request, what: str) -> int:
-        value = self._call(request, p2.ResultReply).value
+    def _result(self, request: p2.Request, what: str, deadline: float | None = None) -> int:
+        value = self._call(request, p2.ResultReply, deadline=deadline).value
         if value < 0:
             try:
                 code: int = p2.ErrorCode(value)
@@ -270,9 +300,12 @@ class Pixy2:
             raise DeviceError(f"Pixy2 {what} failed: result {name}", code)
         return value
 
-    def _call(self, request: p2.Request, expected: type[_R], *, poll_busy: bool = False) -> _R:
+    def _call(
+        self, request: p2.Request, expected: type[_R], *, poll_busy: bool = False, deadline: float | None = None
+    ) -> _R:
         wire = p2.encode(request, checksum=self._checksum)
-        deadline = time.monotonic() + self.timeout
+        if deadline is None:
+            deadline = time.monotonic() + self.timeout
         checksum_retries_left = 1
         what = type(request).__name__
         while True:
