@@ -144,12 +144,14 @@ def pixy_rules(
     *,
     min_area: int = 20,
     max_blocks_per_signature: int | None = None,
+    max_blocks: int | None = None,
     cc_signatures: frozenset[int] = frozenset(),
 ) -> list[dict]:
     """Pixy's block rules (pyxy.rules) on blobs, as the firmware's Blobs::blobify writes them.
 
     Per signature 1..7, largest first (equal areas: first pixel first), every
-    visited blob counts towards max_blocks_per_signature; blobs with
+    visited blob counts towards max_blocks_per_signature, and collecting
+    stops once max_blocks blobs are collected; blobs with
     ``bottom - top`` below the scaled 2 and areas below the minimum (10 for
     colour-code signatures) are skipped. Then combine2 on each normal
     signature's blobs until nothing merges (a later box j within the merge
@@ -165,6 +167,8 @@ def pixy_rules(
         first = len(blobs)
         mine = sorted((b for b in found if b["signature"] == sig), key=lambda b: (-b["area"], b["first"]))
         for b in mine[:per_sig]:
+            if max_blocks is not None and len(blobs) >= max_blocks:
+                break
             limit = 10 if sig in cc_signatures else min_area
             if b["area"] >= limit and b["bottom"] - b["top"] >= min_span:
                 blobs.append(dict(b, parts=[b]))
@@ -195,15 +199,14 @@ def pixy_rules(
                     else:
                         continue
                     a["parts"] += c["parts"]
-                    blobs[j] = None
+                    blobs[j] = None  # the slot stays taken: max_blocks counts it, as the firmware's buffer does
                     merged = True
-            blobs[first:] = [b for b in blobs[first:] if b is not None]
 
     def inside(c: dict, a: dict) -> bool:
         across = a["left"] <= c["left"] and c["right"] <= a["right"]
         return across and a["top"] <= c["top"] and c["bottom"] <= a["bottom"]
 
-    deleted = [False] * len(blobs)
+    deleted = [b is None for b in blobs]
     for i, a in enumerate(blobs):
         if deleted[i]:
             continue
@@ -285,6 +288,7 @@ def process(
             frame.shape[0],
             min_area=min_area,
             max_blocks_per_signature=max_blocks_per_signature,
+            max_blocks=max_blocks,
             cc_signatures=cc,
         )
     chosen = select(found, min_area, max_blocks, max_blocks_per_signature)

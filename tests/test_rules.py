@@ -10,6 +10,10 @@ is tested on frames and their 2x enlargements.
 from __future__ import annotations
 
 import doctest
+import json
+import subprocess
+import sys
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -70,12 +74,12 @@ def oracle(frame: np.ndarray, sigs: pyxy.SignatureSet, **opts) -> list[pyxy.Bloc
     """naive.process(rules="pixy"), on the kernel's exact blobs (checked against naive.blobs elsewhere)."""
     exact = pyxy.Pipeline(sigs, rules="exact", min_run=opts["min_run"], min_area=opts["min_area"]).find_blobs(frame)
     cc = frozenset(slot for slot, sig in sigs.enabled_items() if sig.color_code)
-    per_sig = opts.get("max_blocks_per_signature")
+    per_sig, most = opts.get("max_blocks_per_signature"), opts.get("max_blocks")
     kept = naive.pixy_rules(
         as_dicts(exact), frame.shape[1], frame.shape[0], min_area=opts["min_area"], max_blocks_per_signature=per_sig,
-        cc_signatures=cc,
+        max_blocks=most, cc_signatures=cc,
     )  # fmt: skip
-    return [naive.to_block(b) for b in naive.select(kept, opts["min_area"], opts.get("max_blocks"), per_sig)]
+    return [naive.to_block(b) for b in naive.select(kept, opts["min_area"], most, per_sig)]
 
 
 # --------------------------------------------------------------------------- the option
@@ -248,9 +252,18 @@ def rectangle_frames(draw: st.DrawFn, size: tuple[int, int] = (320, 200)) -> np.
 
 
 @settings(max_examples=60)
-@given(rectangle_frames(), st.sampled_from([None, None, 1, 3]))
-def test_rules_equal_the_oracle_on_crowded_frames(frame: np.ndarray, per_sig: int | None) -> None:
-    pixy(frame, max_blocks_per_signature=per_sig)
+@given(rectangle_frames(), st.sampled_from([None, None, 1, 3]), st.sampled_from([None, None, 2, 5]))
+def test_rules_equal_the_oracle_on_crowded_frames(frame: np.ndarray, per_sig: int | None, most: int | None) -> None:
+    pixy(frame, max_blocks_per_signature=per_sig, max_blocks=most)
+
+
+def test_blobs_are_collected_signature_by_signature_until_max_blocks() -> None:
+    # As Pixy's "Max blocks": signature 1's blobs are collected first, so the
+    # largest blob of all (signature 2) is never reached with room for 2.
+    frame = frame_of((RED, 10, 10, 29, 29), (RED, 40, 10, 54, 24), (RED, 70, 10, 79, 19), (GREEN, 10, 60, 89, 99))
+    assert boxes(pixy(frame, max_blocks=2)) == [(1, 10, 10, 29, 29), (1, 40, 10, 54, 24)]
+    exact = pyxy.Pipeline(SIGS, rules="exact", min_run=1, min_area=1, max_blocks=2).process(frame)
+    assert boxes(exact) == [(1, 10, 10, 29, 29), (2, 10, 60, 89, 99)]
 
 
 @settings(max_examples=40)
@@ -276,17 +289,20 @@ def assembled_rows(raw: np.ndarray) -> np.ndarray:
     return out
 
 
-def firmware_params(min_area: int, per_sig: int | None) -> Params:
+def firmware_params(min_area: int, per_sig: int | None, most: int | None = None) -> Params:
     return Params(
         color_code_mode=ColorCodeMode.DISABLED,  # the HS pipeline forms its own colour codes after the rules
         min_block_area=min_area,
         max_blocks_per_signature=1000 if per_sig is None else per_sig,
+        max_blocks=1000 if most is None else most,  # the firmware's buffer: at most 100 in any case
     )
 
 
-def firmware_boxes(raw: np.ndarray, cc: frozenset[int], min_area: int, per_sig: int | None) -> list[tuple[int, ...]]:
+def firmware_boxes(
+    raw: np.ndarray, cc: frozenset[int], min_area: int, per_sig: int | None, most: int | None = None
+) -> list[tuple[int, ...]]:
     sigs = {s: CC_BOX if s in cc else BOX for s in range(1, 8)}
-    got = fw.blobify_assembled(assembled_rows(raw), sigs, firmware_params(min_area, per_sig))
+    got = fw.blobify_assembled(assembled_rows(raw), sigs, firmware_params(min_area, per_sig, most))
     return [tuple(int(v) for v in row) for row in got.normal]
 
 
@@ -314,14 +330,22 @@ def box_records(draw: st.DrawFn) -> np.ndarray:
     return raw
 
 
-@given(box_records(), st.sampled_from([frozenset(), frozenset({2, 3})]), st.integers(0, 30), st.sampled_from([None, 2]))
+@given(
+    box_records(),
+    st.sampled_from([frozenset(), frozenset({2, 3})]),
+    st.integers(0, 30),
+    st.sampled_from([None, 2]),
+    st.sampled_from([None, None, 3, 20]),
+)
 def test_the_hs_stage_equals_the_firmware_stage_and_the_oracle_on_box_lists(
-    raw: np.ndarray, cc: frozenset[int], min_area: int, per_sig: int | None
+    raw: np.ndarray, cc: frozenset[int], min_area: int, per_sig: int | None, most: int | None
 ) -> None:
-    kept = apply_rules(raw, (320, 200), cc_signatures=cc, min_area=min_area, max_blocks_per_signature=per_sig)
-    assert hs_boxes(kept) == firmware_boxes(raw, cc, min_area, per_sig)
+    kept = apply_rules(
+        raw, (320, 200), cc_signatures=cc, min_area=min_area, max_blocks_per_signature=per_sig, max_blocks=most
+    )
+    assert hs_boxes(kept) == firmware_boxes(raw, cc, min_area, per_sig, most)
     want = naive.pixy_rules(
-        as_dicts(raw), 320, 200, min_area=min_area, max_blocks_per_signature=per_sig, cc_signatures=cc
+        as_dicts(raw), 320, 200, min_area=min_area, max_blocks_per_signature=per_sig, max_blocks=most, cc_signatures=cc
     )
     fields = ("signature", "left", "right", "top", "bottom", "area", "sum_x", "sum_y", "first")
     assert [tuple(int(r[f]) for f in fields) for r in kept] == [tuple(b[f] for f in fields) for b in want]
@@ -410,3 +434,18 @@ def test_apply_rules_refuses_what_the_kernel_never_makes() -> None:
     strided = np.repeat(raw, 4)[::2]  # two equal boxes, not contiguous: the later one is deleted
     strided["first"] = 0, 1
     assert len(apply_rules(strided, (320, 200))) == 1
+
+
+def test_the_benchmark_runs() -> None:
+    """benchmarks/bench_rules.py end to end, one round, in a subprocess (it sets NUMBA_NUM_THREADS)."""
+    script = Path(__file__).parent.parent / "benchmarks" / "bench_rules.py"
+    proc = subprocess.run(
+        [sys.executable, str(script), "--rounds", "1", "--sizes", "160x100", "--json"],
+        capture_output=True, text=True, timeout=300, check=False,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    records = [json.loads(line) for line in proc.stdout.splitlines()]
+    assert records[0]["type"] == "machine"
+    rows = [r for r in records if r["type"] == "rules"]
+    assert len(rows) == 3
+    assert all(r["pixy_blocks_per_frame"] <= r["exact_blocks_per_frame"] and r["stage_us"] > 0 for r in rows)

@@ -140,10 +140,12 @@ class Pipeline:
         same kernel as :mod:`pyxy.firmware`'s): blobs 2 rows tall or less
         are dropped, boxes of one signature within 7 px of each other are
         merged until nothing merges, and boxes inside another box are
-        deleted; then colour codes and the caps. The distances scale with
-        the frame size (Pixy counts in 320x200; see :mod:`pyxy.rules`). A
-        merged block's area, centroid and moments are the sums over its
-        parts. ``"exact"``: the exact 4-connected components, as OpenCV or
+        deleted; then colour codes and the caps. As on Pixy, blobs are
+        collected signature by signature, largest first, until
+        ``max_blocks`` are collected. The distances scale with the frame
+        size (Pixy counts in 320x200; see :mod:`pyxy.rules`). A merged
+        block's area, centroid and moments are the sums over its parts.
+        ``"exact"``: the exact 4-connected components, as OpenCV or
         ``scipy.ndimage.label`` find them.
 
     Examples
@@ -190,7 +192,12 @@ class Pipeline:
         self._orientation = bool(orientation)
         self._rules: Rules = check_rules(rules)
         self._block_rules = (
-            BlockRules(min_area=self._min_area, max_blocks_per_signature=self._max_per_sig, color_codes=self._cc_mode)
+            BlockRules(
+                min_area=self._min_area,
+                max_blocks_per_signature=self._max_per_sig,
+                max_blocks=self._max_blocks,
+                color_codes=self._cc_mode,
+            )
             if self._rules == "pixy"
             else None
         )

@@ -18,10 +18,12 @@ Data flow (one frame)::
 
 The rules, in Pixy's 320x200 frame:
 
-1. **Collect.** Per signature, largest first: blobs at most 2 rows tall
-   (``bottom - top <= 1``) and blobs below the minimum area (10 px for
-   colour-code signatures, ``min_area`` for the others) are skipped; at most
-   ``max_blocks_per_signature`` blobs are *visited*, skipped ones included.
+1. **Collect.** Signature by signature (1 to 7), largest first: blobs at
+   most 2 rows tall (``bottom - top <= 1``) and blobs below the minimum area
+   (10 px for colour-code signatures, ``min_area`` for the others) are
+   skipped; at most ``max_blocks_per_signature`` blobs are *visited*,
+   skipped ones included, and collecting stops once ``max_blocks`` blobs
+   are collected (so the lower signatures come first, as on Pixy).
 2. **Merge** (``combine2``, normal signatures only, repeated until nothing
    merges). A later (smaller) box whose edge lies within 7 px of one side of
    an earlier box (``left0 - right <= 7``: at most 6 empty columns between;
@@ -54,9 +56,11 @@ frame's size counts, not a ``roi``'s.
 
 Where pyxy differs from the camera: the HS pipeline's ``min_area`` is
 applied to every blob before the rules, so with ``min_area`` above 10 a
-colour-code patch needs ``min_area`` pixels, not Pixy's 10; there is no
-100-blob buffer (no cap before ``max_blocks``); and the order of blocks is
-the Pipeline's (largest first), not the firmware's per-signature order.
+colour-code patch needs ``min_area`` pixels, not Pixy's 10; ``max_blocks`` is
+taken as given, where Pixy's 100-blob buffer also keeps it to 100
+(``max_blocks=None``: no limit, at a cost that grows with the square of the
+blobs collected, as the firmware's pair loops do); and the order of blocks
+is the Pipeline's (largest first), not the firmware's per-signature order.
 
 Why the kernel lives in ``pyxy.firmware._kernels_m4``: numba's cache checks
 only the file of the function it compiled, so every ``@njit`` callee of a
@@ -183,6 +187,10 @@ class BlockRules:
         area"; colour-code signatures use 10).
     max_blocks_per_signature:
         Blobs visited per signature, largest first (``None``: all).
+    max_blocks:
+        Collecting stops once this many blobs are collected, signature by
+        signature (``None``: no limit; the pair loops then cost time
+        quadratic in the blobs collected).
     color_codes:
         The colour-code mode (:data:`~pyxy.COLOR_CODE_MODES`): in ``"only"``
         mode every signature counts as a colour-code signature, as on Pixy.
@@ -192,16 +200,18 @@ class BlockRules:
     colour codes are disabled).
     """
 
-    __slots__ = ("_cache", "_kernel", "color_codes", "max_blocks_per_signature", "min_area")
+    __slots__ = ("_cache", "_kernel", "color_codes", "max_blocks", "max_blocks_per_signature", "min_area")
 
     def __init__(
         self,
         *,
         min_area: int = 20,
         max_blocks_per_signature: int | None = None,
+        max_blocks: int | None = None,
         color_codes: ColorCodeMode = "enabled",
     ) -> None:
         self.min_area: int = check_int(min_area, "min_area", minimum=0)
+        self.max_blocks: int | None = check_int(max_blocks, "max_blocks", minimum=0, allow_none=True)
         self.max_blocks_per_signature: int | None = check_int(
             max_blocks_per_signature, "max_blocks_per_signature", minimum=0, allow_none=True
         )
@@ -223,7 +233,7 @@ class BlockRules:
             limits = rule_limits(width, height)
             k = self._kernel
             params = np.zeros(k.CFG_SIZE, np.int64)
-            params[k.CFG_MAX_BLOBS] = -1  # no 100-blob buffer
+            params[k.CFG_MAX_BLOBS] = -1 if self.max_blocks is None else self.max_blocks
             params[k.CFG_MAX_PER_MODEL] = -1 if self.max_blocks_per_signature is None else self.max_blocks_per_signature
             params[k.CFG_MIN_AREA] = self.min_area
             params[k.CFG_MERGE_X] = limits.merge_x
@@ -289,7 +299,7 @@ class BlockRules:
     def __repr__(self) -> str:
         return (
             f"BlockRules(min_area={self.min_area}, max_blocks_per_signature={self.max_blocks_per_signature}, "
-            f"color_codes={self.color_codes!r})"
+            f"max_blocks={self.max_blocks}, color_codes={self.color_codes!r})"
         )
 
 
@@ -300,6 +310,7 @@ def apply_rules(
     cc_signatures: frozenset[int] | set[int] | tuple[int, ...] = frozenset(),
     min_area: int = 20,
     max_blocks_per_signature: int | None = None,
+    max_blocks: int | None = None,
     color_codes: ColorCodeMode = "enabled",
 ) -> np.ndarray:
     """Pixy's block rules on blob records: ``BlockRules(...).apply(raw, *frame_size, cc_signatures)``.
@@ -315,6 +326,11 @@ def apply_rules(
     """
     if isinstance(frame_size, (str, bytes)) or not hasattr(frame_size, "__len__") or len(frame_size) != 2:
         raise ParameterError(f"frame_size must be (width, height), got {describe(frame_size)}")
-    rules = BlockRules(min_area=min_area, max_blocks_per_signature=max_blocks_per_signature, color_codes=color_codes)
+    rules = BlockRules(
+        min_area=min_area,
+        max_blocks_per_signature=max_blocks_per_signature,
+        max_blocks=max_blocks,
+        color_codes=color_codes,
+    )
     width, height = frame_size
     return rules.apply(raw, width, height, frozenset(cc_signatures))
