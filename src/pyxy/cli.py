@@ -733,7 +733,10 @@ def demo(args: argparse.Namespace, console: Console) -> int:
     console.result(shown.table(sigs))
     console.result()
     more = "" if len(shown) == len(every) else "; --max-blocks all lists every one"
-    console.result(f"{len(shown)} of {len(every)} blocks shown (area >= {args.min_area} px, largest first{more})")
+    kind = "Pixy's block rules" if args.rules == "pixy" else "exact blobs"
+    console.result(
+        f"{len(shown)} of {len(every)} blocks shown (area >= {args.min_area} px, {kind}, largest first{more})"
+    )
     pixy_w, pixy_h = PIXY_RESOLUTION
     console.result(
         f"frame time: {format_time_us(median_us)} median of {args.frames} frames at {cols}x{rows} px = "
