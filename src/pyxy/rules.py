@@ -39,12 +39,13 @@ The rules, in Pixy's 320x200 frame:
 
 A merged block's area, pixel sums and second moments (so its centroid and
 shape figures) are the sums over the blobs merged into it; its box is the one
-combine2 grew, which may not be the union of its parts' boxes (it grows one
-side per merge), exactly as on Pixy. A deleted box's pixels are not added
-anywhere.
+combine2 left, which may not hold all its parts: each merge sets one side to
+the smaller box's edge, judged against the larger box as it was at the start
+of the pass, so a later merge in the same pass can even move that side back,
+exactly as on Pixy. A deleted box's pixels are not added anywhere.
 
 **Frame size.** Pixy counts in its 320x200 frame; a pyxy frame may be any
-size. The two distances scale with the frame, per axis, rounded to the
+size. The distances scale with the frame, per axis, rounded to the
 nearest pixel (halves up): the merge distance is ``7 * width / 320`` across
 columns and ``7 * height / 200`` across rows, and a blob is kept only if
 ``bottom - top >= 2 * height / 200``. So a frame predicts what Pixy reports
