@@ -246,7 +246,9 @@ class Pipeline:
 
         Returns the kernel's raw blob records (:data:`~pyxy.RAW_BLOB_DTYPE`:
         box, area, pixel sums and second moments, the first pixel's raster
-        position); for most uses :meth:`process` is what you want.
+        position): the exact connected components, before the block rules,
+        colour codes and caps, whatever ``rules`` says. For most uses
+        :meth:`process` is what you want.
         """
         frame = check_frame(frame)
         region = self._region(frame)
