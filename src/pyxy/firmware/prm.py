@@ -28,14 +28,18 @@ Keys pyxy does not interpret (camera, servo, interface and line-tracking
 parameters, colour-code labels "Signature label 83", ...) are kept and
 written back as they were. A key pyxy knows that is missing from a file
 takes its firmware default. Anything malformed raises :class:`~pyxy.errors.PrmError`
-naming the key.
+naming the key: so does a label (or a hand-built template entry) holding text
+XML cannot hold, at write time, so that every file :func:`write_prm` writes
+reads back with :func:`read_prm`.
 """
 
 from __future__ import annotations
 
 import base64
 import binascii
+import math
 import os
+import re
 import struct
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
@@ -63,6 +67,10 @@ _CHIRP_ARRAY = 0x81  # the chirp type byte around an INT8 array
 _HEADER = struct.Struct("<4sI")
 _BLOB_SIZE = _HEADER.size + SIGNATURE_STRUCT_SIZE  # 40 bytes
 _INT_TYPES = ("INT8", "INT16", "INT32")
+_FLOAT32_MAX = float(np.finfo(np.float32).max)
+# What XML 1.0 cannot hold (its Char production): most C0 controls, lone
+# surrogates, U+FFFE and U+FFFF. Tab, newline and carriage return are fine.
+_NOT_XML = re.compile("[^\t\n\r\x20-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]")
 
 
 @dataclass(frozen=True, slots=True)
@@ -175,7 +183,10 @@ def _parse_float(entry: PrmEntry) -> float:
     try:
         value = float(entry.value)
     except ValueError:
-        raise PrmError(f"{entry.key}: value must be a number, got {entry.value!r}", entry.key) from None
+        raise PrmError(f"{entry.key}: value must be a number, got {entry.value[:40]!r}", entry.key) from None
+    if math.isfinite(value) and abs(value) > _FLOAT32_MAX:
+        # Refused here: numpy would warn on the cast to float32 before Params refused the infinity.
+        raise PrmError(f"{entry.key}: value must fit a float32 (FLOAT32), got {entry.value[:40]!r}", entry.key)
     return value
 
 
@@ -183,7 +194,7 @@ def _parse_int(entry: PrmEntry, bounds: tuple[int, int]) -> int:
     try:
         value = int(entry.value.strip(), 10)
     except ValueError:
-        raise PrmError(f"{entry.key}: value must be an integer, got {entry.value!r}", entry.key) from None
+        raise PrmError(f"{entry.key}: value must be an integer, got {entry.value[:40]!r}", entry.key) from None
     if not bounds[0] <= value <= bounds[1]:
         raise PrmError(f"{entry.key}: value must be in {bounds[0]}..{bounds[1]}, got {value}", entry.key)
     return value
@@ -312,6 +323,14 @@ def _labels_tuple(labels: Any) -> tuple[str, ...]:
             continue
         if not isinstance(label, str):
             raise SignatureError(f"labels[{slot}] must be a string, got {describe(label)}")
+        bad = _NOT_XML.search(label)
+        if bad is not None:
+            key = _label_key(int(slot))
+            raise PrmError(
+                f"{key}: labels[{slot}] holds {bad.group()!r} at index {bad.start()}, which an XML file cannot "
+                "hold (control characters other than tab, newline and carriage return; surrogates; U+FFFE; U+FFFF)",
+                key,
+            )
         out[int(slot) - 1] = label
     return tuple(out)
 
@@ -330,6 +349,21 @@ def _known_entries(sigs: Sequence[FirmwareSignature], params: Params, labels: Se
         text = _format_float(value) if bounds is None else str(int(value))
         entries[key] = PrmEntry(key, type_, text)
     return entries
+
+
+def _check_xml(entry: PrmEntry) -> None:
+    # A hand-built template can carry anything; what XML cannot hold would make a file read_prm refuses.
+    for field_name in ("key", "type", "value"):
+        text = getattr(entry, field_name)
+        if not isinstance(text, str):
+            raise PrmError(f"{entry.key!r}: the entry's {field_name} must be a string, got {describe(text)}", None)
+        bad = _NOT_XML.search(text)
+        if bad is not None:
+            raise PrmError(
+                f"{entry.key!r}: the entry's {field_name} holds {bad.group()!r} at index {bad.start()}, "
+                "which an XML file cannot hold",
+                entry.key,
+            )
 
 
 def format_prm(
@@ -356,6 +390,7 @@ def format_prm(
     order += [known[key] for key in _KNOWN if key not in placed]
     root = ET.Element(PRM_ROOT)
     for entry in order:
+        _check_xml(entry)
         ET.SubElement(root, "data", {"key": entry.key, "type": entry.type, "value": entry.value})
     ET.indent(root, space=" ")
     return ET.tostring(root, encoding="unicode") + "\n"
@@ -383,10 +418,26 @@ def write_prm(
         Parameters to write; default: the template's, else ``Params()``.
     labels:
         ``{slot: str}`` or a sequence of strings for "Signature label N".
+        Any text XML 1.0 can hold: not the control characters other than
+        tab, newline and carriage return, nor lone surrogates, U+FFFE or
+        U+FFFF.
     template:
         A :class:`PrmFile` from :func:`read_prm`: its other entries (camera,
         servo, line parameters, ...) are written back unchanged and every
         entry keeps its place.
+
+    Raises
+    ------
+    PrmError
+        A label (``exc.key`` is ``"Signature label N"``) or a template
+        entry holds text XML cannot hold: what is written always reads back
+        with :func:`read_prm`. Nothing is written.
+    SignatureError, ParameterError
+        ``signatures``, ``labels``, ``params`` or ``template`` are of the
+        wrong kind.
+    OSError
+        The file cannot be written (see :func:`pyxy._atomic.write_atomic`;
+        a symlink at ``path`` is followed).
     """
     text = format_prm(signatures, params, labels, template=template)
     write_atomic(path, text.encode("utf-8"))
