@@ -31,7 +31,9 @@ from __future__ import annotations
 import json
 import math
 import os
-from collections.abc import Iterator, Mapping, MutableMapping
+import reprlib
+from collections.abc import Iterator, Mapping, MutableMapping, Sequence
+from collections.abc import Set as AbstractSet
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -62,15 +64,44 @@ MAX_RANGE = 100.0
 _ENTRY_KEYS = {"slot", "label", "hue", "saturation", "value", "range", "color_code", "enabled"}
 
 
+#: Longest integer a signature file may hold (levels and slots need 3 digits):
+#: longer ones are refused while parsing, before Python's 4300-digit limit.
+_MAX_DIGITS = 30
+
+_REPR = reprlib.Repr()
+_REPR.maxlevel, _REPR.maxstring, _REPR.maxother, _REPR.maxlong = 3, 40, 40, 40
+
+
+def _show(value: Any) -> str:
+    """``value`` for an error message: its type and a short repr, whatever it holds.
+
+    Unlike ``repr``, never long and never raising (deep nesting, integers past
+    Python's digit limit).
+    """
+    if isinstance(value, np.ndarray):
+        return describe(value)
+    try:
+        text = _REPR.repr(value)
+    except (ValueError, RecursionError):
+        text = "..."
+    return f"{type(value).__name__} {text}"
+
+
 def _level_pair(value: Any, name: str) -> tuple[int, int]:
-    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != 2:
-        raise SignatureError(f"{name} must be a pair (lo, hi) of levels 0..255, got {describe(value)}")
+    if isinstance(value, (AbstractSet, Mapping)):
+        raise SignatureError(
+            f"{name} must be an ordered pair (lo, hi) such as a tuple or a list, got {_show(value)}: "
+            "a set or a mapping has no order, so which end is lo is unknown"
+        )
+    ordered = isinstance(value, (Sequence, np.ndarray)) and not isinstance(value, (str, bytes, bytearray))
+    if not ordered or len(value) != 2:
+        raise SignatureError(f"{name} must be a pair (lo, hi) of levels 0..255, got {_show(value)}")
     pair = []
     for item in value:
         if isinstance(item, bool) or not isinstance(item, (int, np.integer)):
-            raise SignatureError(f"{name} levels must be integers 0..255, got {describe(value)}")
+            raise SignatureError(f"{name} levels must be integers 0..255, got {_show(value)}")
         if not 0 <= item <= 255:
-            raise SignatureError(f"{name} levels must be in 0..255, got {tuple(value)!r}")
+            raise SignatureError(f"{name} levels must be in 0..255, got {_show(value)}")
         pair.append(int(item))
     return pair[0], pair[1]
 
@@ -82,7 +113,8 @@ class Signature:
     Parameters
     ----------
     hue:
-        ``(lo, hi)``; ``lo > hi`` wraps through 0 (``(245, 10)`` is red).
+        ``(lo, hi)``, a tuple, list or array (a set is refused: it has no
+        order); ``lo > hi`` wraps through 0 (``(245, 10)`` is red).
     saturation:
         ``(lo, hi)`` with ``lo <= hi``.
     value:
@@ -118,14 +150,14 @@ class Signature:
             if lo > hi:
                 raise SignatureError(f"{name} must have lo <= hi (only hue wraps), got ({lo}, {hi})")
         if not isinstance(self.label, str):
-            raise SignatureError(f"label must be a string, got {describe(self.label)}")
+            raise SignatureError(f"label must be a string, got {_show(self.label)}")
         scale = self.range
         if isinstance(scale, bool) or not isinstance(scale, (int, float, np.integer, np.floating)):
-            raise SignatureError(f"range must be a number > 0, got {describe(scale)}")
-        if not (math.isfinite(scale) and 0 < scale <= MAX_RANGE):
-            raise SignatureError(f"range must be a finite number in (0, {MAX_RANGE:g}], got {scale!r}")
+            raise SignatureError(f"range must be a number > 0, got {_show(scale)}")
+        if not 0 < scale <= MAX_RANGE:  # false for NaN too; no float() of a huge integer
+            raise SignatureError(f"range must be a finite number in (0, {MAX_RANGE:g}], got {_show(scale)}")
         if not isinstance(self.color_code, (bool, np.bool_)):
-            raise SignatureError(f"color_code must be True or False, got {describe(self.color_code)}")
+            raise SignatureError(f"color_code must be True or False, got {_show(self.color_code)}")
         object.__setattr__(self, "range", float(scale))
         object.__setattr__(self, "color_code", bool(self.color_code))
         object.__setattr__(self, "hue", hue)
@@ -180,7 +212,7 @@ class Signature:
 
 def _check_slot(slot: Any) -> int:
     if isinstance(slot, bool) or not isinstance(slot, (int, np.integer)) or not 1 <= slot <= MAX_SIGNATURES:
-        raise SignatureError(f"signature slot must be an integer 1..{MAX_SIGNATURES}, got {describe(slot)}")
+        raise SignatureError(f"signature slot must be an integer 1..{MAX_SIGNATURES}, got {_show(slot)}")
     return int(slot)
 
 
@@ -315,18 +347,30 @@ class SignatureSet(MutableMapping[int, Signature]):
         SignatureError
             The file is truncated, not JSON, of another format or version, or
             holds an invalid signature; the message names the file and field.
+            This is the only error a file's content can cause: integers of more
+            than 30 digits and nesting too deep for the JSON parser are
+            refused as such, not with Python's ValueError or RecursionError.
         """
         source = os.fspath(path)
         with open(source, "rb") as fh:
             raw = fh.read()
         try:
-            obj = json.loads(raw.decode("utf-8"))
+            obj = json.loads(raw.decode("utf-8"), parse_int=_parse_int)
         except UnicodeDecodeError as exc:
             raise SignatureError(f"{source}: not a text (UTF-8) file: {exc.reason} at byte {exc.start}") from None
         except json.JSONDecodeError as exc:
             what = "truncated or not valid JSON" if exc.pos >= len(raw.rstrip()) else "not valid JSON"
             raise SignatureError(f"{source}: {what}: {exc.msg} at line {exc.lineno} column {exc.colno}") from None
-        return cls.from_json(obj, source)
+        except _LongInteger as exc:
+            raise SignatureError(
+                f"{source}: not a signature file: a number of {exc.digits} digits (at most {_MAX_DIGITS} are accepted)"
+            ) from None
+        except RecursionError:
+            raise SignatureError(f"{source}: not a signature file: JSON lists or objects nested too deeply") from None
+        try:
+            return cls.from_json(obj, source)
+        except RecursionError:  # pragma: no cover - from_json's messages use _show, which cannot recurse
+            raise SignatureError(f"{source}: not a signature file: JSON nested too deeply") from None
 
     @classmethod
     def from_json(cls, obj: Any, source: str = "signatures") -> SignatureSet:
@@ -336,10 +380,10 @@ class SignatureSet(MutableMapping[int, Signature]):
                 f'{source}: expected a JSON object with "format": "{SIGNATURE_FORMAT}", got {type(obj).__name__}'
             )
         if obj.get("format") != SIGNATURE_FORMAT:
-            raise SignatureError(f'{source}: "format" must be "{SIGNATURE_FORMAT}", got {obj.get("format")!r}')
+            raise SignatureError(f'{source}: "format" must be "{SIGNATURE_FORMAT}", got {_show(obj.get("format"))}')
         version = obj.get("version")
         if isinstance(version, bool) or not isinstance(version, int) or version < 1:
-            raise SignatureError(f'{source}: "version" must be a positive integer, got {version!r}')
+            raise SignatureError(f'{source}: "version" must be a positive integer, got {_show(version)}')
         if version > SIGNATURE_FORMAT_VERSION:
             raise SignatureError(
                 f"{source}: signature file version {version} is newer than this pyxy reads "
@@ -357,21 +401,19 @@ class SignatureSet(MutableMapping[int, Signature]):
                 raise SignatureError(f"{where} must be a JSON object, got {type(entry).__name__}")
             unknown = sorted(set(entry) - _ENTRY_KEYS)
             if unknown:
-                raise SignatureError(
-                    f"{where}: unknown field(s) {', '.join(map(repr, unknown))}; "
-                    f"known: {', '.join(sorted(_ENTRY_KEYS))}"
-                )
+                shown = ", ".join(_REPR.repr(key) for key in unknown[:5]) + (", ..." if len(unknown) > 5 else "")
+                raise SignatureError(f"{where}: unknown field(s) {shown}; known: {', '.join(sorted(_ENTRY_KEYS))}")
             for key in ("slot", "hue", "saturation"):
                 if key not in entry:
                     raise SignatureError(f"{where}: missing field {key!r}")
             slot = entry["slot"]
             if isinstance(slot, bool) or not isinstance(slot, int) or not 1 <= slot <= MAX_SIGNATURES:
-                raise SignatureError(f'{where}: "slot" must be an integer 1..{MAX_SIGNATURES}, got {slot!r}')
+                raise SignatureError(f'{where}: "slot" must be an integer 1..{MAX_SIGNATURES}, got {_show(slot)}')
             if slot in sigs:
                 raise SignatureError(f"{where}: slot {slot} appears twice")
             enabled = entry.get("enabled", True)
             if not isinstance(enabled, bool):
-                raise SignatureError(f'{where}: "enabled" must be true or false, got {enabled!r}')
+                raise SignatureError(f'{where}: "enabled" must be true or false, got {_show(enabled)}')
             try:
                 sigs[slot] = Signature(
                     hue=entry["hue"],
@@ -386,6 +428,23 @@ class SignatureSet(MutableMapping[int, Signature]):
             if not enabled:
                 sigs.disable(slot)
         return sigs
+
+
+class _LongInteger(Exception):
+    """Raised by :func:`_parse_int` inside ``json.loads``; turned into a SignatureError by the caller."""
+
+    def __init__(self, digits: int) -> None:
+        super().__init__(digits)
+        self.digits = digits
+
+
+def _parse_int(text: str) -> int:
+    # json.loads calls int() on every integer literal, which refuses (ValueError) past
+    # 4300 digits and is quadratic below that: check the length first.
+    digits = len(text.lstrip("-"))
+    if digits > _MAX_DIGITS:
+        raise _LongInteger(digits)
+    return int(text)
 
 
 def as_signature_set(signatures: Any, name: str = "signatures") -> SignatureSet:
