@@ -384,28 +384,46 @@ def test_random_signature_objects_give_sets_or_signature_errors(entries: list[An
         pass
 
 
-@given(
-    edits=st.lists(
-        st.tuples(
-            st.sampled_from(["flip", "insert", "delete"]),
-            st.integers(0, len(_VALID) - 1),
-            st.binary(min_size=1, max_size=3),
-        ),
-        min_size=1,
-        max_size=4,
+def _edits(size: int) -> st.SearchStrategy[list[tuple[str, int, bytes]]]:
+    """One to four byte flips, insertions or deletions in a file of ``size`` bytes."""
+    edit = st.tuples(
+        st.sampled_from(["flip", "insert", "delete"]), st.integers(0, size - 1), st.binary(min_size=1, max_size=3)
     )
-)
-def test_mutated_signature_files_give_sets_or_signature_errors(edits: list[tuple[str, int, bytes]]) -> None:
-    data = bytearray(_VALID)
+    return st.lists(edit, min_size=1, max_size=4)
+
+
+def _mutate(data: bytes, edits: list[tuple[str, int, bytes]]) -> bytes:
+    out = bytearray(data)
     for kind, at, chunk in edits:
-        at = min(at, len(data))
-        if kind == "flip" and at < len(data):
-            data[at] ^= chunk[0]
+        at = min(at, len(out))
+        if kind == "flip" and at < len(out):
+            out[at] ^= chunk[0]
         elif kind == "insert":
-            data[at:at] = chunk
+            out[at:at] = chunk
         else:
-            del data[at : at + len(chunk)]
+            del out[at : at + len(chunk)]
+    return bytes(out)
+
+
+@given(edits=_edits(len(_VALID)))
+def test_mutated_signature_files_give_sets_or_signature_errors(edits: list[tuple[str, int, bytes]]) -> None:
     try:
-        _load_bytes(bytes(data))
+        _load_bytes(_mutate(_VALID, edits))
     except SignatureError:
         pass
+
+
+_PRM = format_prm(
+    {1: pyxy.firmware.FirmwareSignature(10351, 12371, 11360, -3883, -2867, -3374, rgb=0xDC5D37)},
+    labels={1: "suit & <red>"},
+).encode()
+
+
+@given(edits=_edits(len(_PRM)))
+def test_mutated_prm_files_give_files_or_prm_errors(edits: list[tuple[str, int, bytes]]) -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        try:
+            parse_prm(_mutate(_PRM, edits))
+        except PrmError:
+            pass
