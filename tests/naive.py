@@ -293,3 +293,47 @@ def process(
         )
     chosen = select(found, min_area, max_blocks, max_blocks_per_signature)
     return [to_block(b) for b in chosen]
+
+
+def close_pairs(boxes: list[tuple[int, int, int, int]], distance: int) -> list[tuple[int, int]]:
+    """Pairs ``(i, j)``, ``i < j``, of close boxes ``(left, top, right, bottom)``, every pair tested (pyxy.colorcodes).
+
+    Close: the columns overlap and the rows are at most ``distance`` apart,
+    or the rows overlap and the columns are; the gap is the later box's
+    first coordinate minus the earlier box's last (touching boxes: 1).
+    """
+    pairs = []
+    for i, (l0, t0, r0, b0) in enumerate(boxes):
+        for j in range(i + 1, len(boxes)):
+            l1, t1, r1, b1 = boxes[j]
+            overlap_x = l0 <= r1 and l1 <= r0
+            overlap_y = t0 <= b1 and t1 <= b0
+            gap_x = max(l1 - r0, l0 - r1)
+            gap_y = max(t1 - b0, t0 - b1)
+            if (overlap_x and gap_y <= distance) or (overlap_y and gap_x <= distance):
+                pairs.append((i, j))
+    return pairs
+
+
+def groups(n: int, pairs: list[tuple[int, int]]) -> list[list[int]]:
+    """Connected components with two members or more, each ascending, in the order of their smallest member."""
+    neighbours: list[list[int]] = [[] for _ in range(n)]
+    for i, j in pairs:
+        neighbours[i].append(j)
+        neighbours[j].append(i)
+    seen = [False] * n
+    found = []
+    for start in range(n):
+        if seen[start]:
+            continue
+        seen[start] = True
+        members, todo = [start], [start]
+        while todo:
+            for k in neighbours[todo.pop()]:
+                if not seen[k]:
+                    seen[k] = True
+                    members.append(k)
+                    todo.append(k)
+        if len(members) >= 2:
+            found.append(sorted(members))
+    return found

@@ -1,5 +1,6 @@
 """Colour codes: hand-drawn tags (2, 3 and 5 members, both directions, rotated,
-too far apart, mismatched sizes), the four modes, and invariants on random tags."""
+too far apart, mismatched sizes), the four modes, invariants on random tags, and
+the grid that finds close boxes against every-pair oracles on random box sets."""
 
 from __future__ import annotations
 
@@ -12,7 +13,9 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+import naive
 import pyxy
+from pyxy import colorcodes
 from pyxy.colorcodes import octal_code
 
 # Every test here runs on each available kernel backend (numba, native).
@@ -221,3 +224,168 @@ def test_invariants_of_random_tags(members: list[int], size: int, gap: int, vert
         assert block.angle in (0, 180, 90, -90)
     else:
         assert list(blocks) == []
+
+
+# --------------------------------------------------------------------------- close boxes and groups
+
+
+def quadratic_close_pairs(boxes: np.ndarray, distance: int) -> list[tuple[int, int]]:
+    """pyxy.colorcodes._close_pairs before the grid: every box against every other, in chunks of 512."""
+    left, top, right, bottom = boxes.T
+    pairs: list[tuple[int, int]] = []
+    chunk = 512
+    for start in range(0, len(boxes), chunk):
+        sl = slice(start, start + chunk)
+        l0, t0, r0, b0 = left[sl, None], top[sl, None], right[sl, None], bottom[sl, None]
+        overlap_x = (l0 <= right) & (left <= r0)
+        overlap_y = (t0 <= bottom) & (top <= b0)
+        gap_x = np.maximum(left - r0, l0 - right)
+        gap_y = np.maximum(top - b0, t0 - bottom)
+        close = (overlap_x & (gap_y <= distance)) | (overlap_y & (gap_x <= distance))
+        ii, jj = np.nonzero(close)
+        ii = ii + start
+        keep = ii < jj
+        pairs.extend(zip(ii[keep].tolist(), jj[keep].tolist(), strict=True))
+    return pairs
+
+
+def union_find_groups(n: int, pairs: list[tuple[int, int]]) -> list[list[int]]:
+    """pyxy.colorcodes._groups before the kernel: union-find in Python."""
+    parent = list(range(n))
+
+    def find(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for i, j in pairs:
+        ri, rj = find(i), find(j)
+        if ri != rj:
+            parent[max(ri, rj)] = min(ri, rj)
+    members: dict[int, list[int]] = {}
+    for i in range(n):
+        members.setdefault(find(i), []).append(i)
+    return [group for group in members.values() if len(group) >= 2]
+
+
+@st.composite
+def box_sets(draw: st.DrawFn, max_boxes: int = 40, side: int = 120) -> np.ndarray:
+    """int64[n, 4] boxes (left, top, right, bottom): small and large, nested, repeated, touching."""
+    n = draw(st.integers(0, max_boxes))
+    rows = []
+    for _ in range(n):
+        left = draw(st.integers(0, side))
+        top = draw(st.integers(0, side))
+        width = draw(st.one_of(st.integers(1, 12), st.integers(1, side)))
+        height = draw(st.one_of(st.integers(1, 12), st.integers(1, side)))
+        rows.append((left, top, left + width - 1, top + height - 1))
+    if rows and draw(st.booleans()):
+        rows.extend(draw(st.lists(st.sampled_from(rows), max_size=5)))  # the same box twice
+    return np.array(rows, np.int64).reshape(-1, 4)
+
+
+@given(boxes=box_sets(), distance=st.integers(0, 30))
+def test_close_pairs_equal_every_pair_tested(boxes: np.ndarray, distance: int) -> None:
+    expected = naive.close_pairs([tuple(int(v) for v in row) for row in boxes], distance)
+    assert quadratic_close_pairs(boxes, distance) == expected  # the two oracles agree
+    assert colorcodes._close_pairs(boxes, distance).tolist() == [list(p) for p in expected]
+    groups = [g.tolist() for g in colorcodes._groups(len(boxes), colorcodes._close_pairs(boxes, distance))]
+    assert groups == naive.groups(len(boxes), expected) == union_find_groups(len(boxes), expected)
+
+
+@pytest.mark.parametrize(
+    ("n", "side", "seed"),
+    [(2000, 640, 1), (3000, 160, 2), (500, 40, 3)],  # sparse, crowded, nearly all boxes close
+)
+def test_close_pairs_equal_the_quadratic_code_on_many_boxes(n: int, side: int, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    left, top = rng.integers(0, side, n), rng.integers(0, side, n)
+    width = np.where(rng.random(n) < 0.95, rng.integers(1, 10, n), rng.integers(1, side, n))
+    height = np.where(rng.random(n) < 0.95, rng.integers(1, 10, n), rng.integers(1, side, n))
+    boxes = np.stack([left, top, left + width - 1, top + height - 1], axis=1).astype(np.int64)
+    for distance in (0, 8, 40):
+        expected = quadratic_close_pairs(boxes, distance)
+        pairs = colorcodes._close_pairs(boxes, distance)
+        assert pairs.tolist() == [list(p) for p in expected]
+        assert [g.tolist() for g in colorcodes._groups(n, pairs)] == union_find_groups(n, expected)
+
+
+def test_close_pairs_of_identical_boxes_overflow_the_first_guess() -> None:
+    boxes = np.tile(np.array([[5, 5, 9, 9]], np.int64), (100, 1))  # 4950 pairs: more than 4 per box
+    assert len(colorcodes._close_pairs(boxes, 0)) == 100 * 99 // 2
+
+
+def random_raw(rng: np.random.Generator, n: int, side: int) -> np.ndarray:
+    """Raw blob records with random boxes, signatures 1..5, and sums that fit the boxes."""
+    raw = np.zeros(n, pyxy.RAW_BLOB_DTYPE)
+    left, top = rng.integers(0, side, n), rng.integers(0, side, n)
+    width, height = rng.integers(1, 14, n), rng.integers(1, 14, n)
+    raw["left"], raw["top"] = left, top
+    raw["right"], raw["bottom"] = left + width - 1, top + height - 1
+    raw["signature"] = rng.integers(1, 6, n)
+    raw["area"] = width * height
+    raw["sum_x"] = (left + (width - 1) / 2) * width * height
+    raw["sum_y"] = (top + (height - 1) / 2) * width * height
+    raw["first"] = rng.permutation(n * 4)[:n]
+    return raw
+
+
+def loop_code_row(raw: np.ndarray, group: list[int]) -> np.ndarray | None:
+    """pyxy.colorcodes._code_row before the grid: members collapsed in a Python loop."""
+    rows = raw[group]
+    left, top = rows["left"].astype(np.int64), rows["top"].astype(np.int64)
+    right, bottom = rows["right"].astype(np.int64), rows["bottom"].astype(np.int64)
+    width, height = right - left + 1, bottom - top + 1
+    box_area = width * height
+    median = float(np.median(box_area))
+    comparable = (box_area * colorcodes.AREA_FACTOR >= median) & (box_area <= median * colorcodes.AREA_FACTOR)
+    rows, width, height = rows[comparable], width[comparable], height[comparable]
+    left, top, right, bottom = left[comparable], top[comparable], right[comparable], bottom[comparable]
+    if len(rows) < 2:
+        return None
+    union_left, union_top = left.min(), top.min()
+    union_right, union_bottom = right.max(), bottom.max()
+    centre_x = (left + right) / 2
+    centre_y = (top + bottom) / 2
+    extent_x = (union_right - union_left + 1) / width.mean()
+    extent_y = (union_bottom - union_top + 1) / height.mean()
+    primary, secondary = (centre_x, centre_y) if extent_x > extent_y else (centre_y, centre_x)
+    order = np.lexsort((rows["first"], secondary, primary))
+    members = [int(i) for i in order]
+    collapsed = [members[0]]
+    for i in members[1:]:
+        if rows["signature"][i] != rows["signature"][collapsed[-1]]:
+            collapsed.append(i)
+    collapsed = collapsed[: colorcodes.MAX_MEMBERS]
+    if len(collapsed) < 2:
+        return None
+    sigs = [int(rows["signature"][i]) for i in collapsed]
+    forward, backward = octal_code(sigs), octal_code(sigs[::-1])
+    if backward < forward:
+        collapsed.reverse()
+    first, last = collapsed[0], collapsed[-1]
+    angle = math.degrees(math.atan2(centre_y[first] - centre_y[last], centre_x[last] - centre_x[first]))
+    out = np.zeros((), pyxy.RAW_BLOB_DTYPE)
+    out["signature"] = min(forward, backward)
+    for field in ("area", "sum_x", "sum_y", "sum_xx", "sum_yy", "sum_xy"):
+        out[field] = rows[field].sum()
+    out["left"], out["top"], out["right"], out["bottom"] = union_left, union_top, union_right, union_bottom
+    out["first"] = rows["first"].min()
+    out["angle"] = int(angle)
+    return out
+
+
+@pytest.mark.parametrize("mode", ["enabled", "only", "mixed"])
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_combine_equals_the_quadratic_code(mode: str, seed: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    # Long tags of few signatures too (side 600: big groups), where collapsing repeats matters.
+    raw = random_raw(np.random.default_rng(seed), 1500, 900 if seed < 3 else 600)
+    cc = frozenset({1, 2, 3})
+    got = colorcodes.combine_color_codes(raw, cc, mode, 8)  # type: ignore[arg-type]
+    monkeypatch.setattr(colorcodes, "_close_pairs", quadratic_close_pairs)
+    monkeypatch.setattr(colorcodes, "_groups", union_find_groups)
+    monkeypatch.setattr(colorcodes, "_code_row", loop_code_row)
+    expected = colorcodes.combine_color_codes(raw, cc, mode, 8)  # type: ignore[arg-type]
+    assert (got["signature"] > 7).sum() > 10  # the case holds codes
+    np.testing.assert_array_equal(got, expected)
