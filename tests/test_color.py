@@ -45,6 +45,21 @@ SIGNATURE_SETS = {
             for slot in range(1, 8)
         }
     ),
+    # Up to three boxes take the fused one-loop path (the padded ones with
+    # one and two); overlaps there must still go to the lowest slot.
+    "two overlapping": pyxy.SignatureSet(
+        {
+            6: S(hue=(250, 40), saturation=(60, 255)),
+            2: S(hue=(20, 60), saturation=(30, 200), value=(40, 230)),
+        }
+    ),
+    "three overlapping": pyxy.SignatureSet(
+        {
+            4: S(hue=(0, 255), saturation=(200, 255)),
+            1: S(hue=(100, 200), saturation=(50, 220)),
+            7: S(hue=(180, 20), saturation=(0, 255), value=(30, 255)),
+        }
+    ),
     "empty": pyxy.SignatureSet(),
 }
 

@@ -2,18 +2,19 @@
 
 Data flow, per row (no full-frame mask or label image exists)::
 
-    row of pixels --_row_hsv--> H, S, V (exact OpenCV HSV_FULL levels: max,
-        max - min and the hue numerator, then one division)
-        --_row_box, once per signature box, highest slot first--> C: each
-        pixel's signature 0..7 (a row buffer, in cache)
+    row of pixels --_row_classes3 (at most three signature boxes: one loop)
+        or _row_hsv then _row_box once per box (four to seven)--> C: each
+        pixel's signature 0..7 (a row buffer, in cache), from its exact
+        OpenCV HSV_FULL levels (max, max - min and the hue numerator, then
+        one division), boxes tested highest slot first
     C --_row_segments, 8 pixels per step where nothing changes--> segments
         (maximal stretches of one signature, 0 included)
     segments --drop signature 0 and runs shorter than min_run--> runs
     runs x runs of the previous row --same signature, shared column--> union-find
     blobs that no run of this row continued --area >= min_area--> RAW_BLOB_DTYPE rows
 
-**Classification.** Both loops of the first two steps are branch-free and
-has no table lookup, so LLVM vectorises it (AVX2 here: 8 to 32 pixels per
+**Classification.** Every loop of the first step is branch-free and has
+no table lookup, so LLVM vectorises it (AVX2 here: 8 to 32 pixels per
 instruction). The levels are exactly OpenCV's: ``s = (d * S_DIV[v] + 2048)
 >> 12`` and ``h = (num * H_DIV[d] + 2048) >> 12 mod 256`` with OpenCV's
 12-bit division tables, but the two table entries are computed, not looked
@@ -25,9 +26,13 @@ nothing into FMAs without ``fastmath``), so this is a fixed function of
 ``(v, d)``; ``tests/test_kernel_rows.py`` checks it equals both tables for
 every one of the 32896 pairs with ``d <= v``, and ``tests/test_color.py``
 the whole classification against ``cv2.cvtColor`` for all 2**24 colours. A box test
-is ``(h - hue_min) mod 256 <= hue_span`` and the same for S and V, on
-uint8 lanes (32 pixels per instruction): boxes are tested from the highest
-slot down, each overwriting, so the lowest slot wins an overlap as on Pixy.
+is ``(h - hue_min) mod 256 <= hue_span`` and the same for S and V: boxes
+are tested from the highest slot down, each overwriting, so the lowest slot
+wins an overlap as on Pixy. With at most three boxes (the demo's, and most
+users' sets) the tests run inside the levels loop, on 32-bit lanes, and the
+levels are never stored; with more, each box is its own loop over stored H,
+S and V rows, on uint8 lanes (32 pixels per instruction), because a box
+costs about as much in the fused loop as the stores it saves.
 
 Measured on the astronaut photograph with the three demo signatures,
 classification alone, one thread, this project's 2-core AMD EPYC VM. The
@@ -53,6 +58,14 @@ form in the same process):
 | two float32 divisions (1044480 / v and 1048576 / 6d) instead of one | 21 B | about 1.1x for the S/H loop |
 | levels, then H and S, in two loops through row buffers | 21 B | 1.15x (fused since) |
 | a classifier called per row that carved its buffers each time | 21 B | 1.14x (carved once per frame since) |
+| three boxes tested on stored uint8 H, S, V rows, not in the levels loop | 21 B | 1.11x (astronaut), 1.06x (rocket, one box) |
+| all seven boxes in the levels loop, the unused ones padded | 21 B | 1.19x with three real boxes |
+
+Measure kernels where they are used (``find_band``), not only in a harness
+of their own: the fused loop ran 10-18 % slower in a classification-only
+harness when reached through a per-row helper than when called straight
+from the frame loop, yet calling it straight from ``find_band`` gained
+nothing measurable there.
 
 Three rules made the difference between a vectorised loop and a scalar one
 (each measured at 3-10x): ``error_model="numpy"`` (else numba guards every
@@ -249,6 +262,44 @@ def _row_box(h_in, s_in, v_in, n, slot, h_lo, h_span, s_lo, s_span, v_lo, v_span
         out[x] = slot if inside else cur
 
 
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _in_box(h, s, v, h_lo, h_span, s_lo, s_span, v_lo, v_span):  # pragma: no cover - inlined by numba
+    return (_U8(h - h_lo) <= h_span) & (_U8(s - s_lo) <= s_span) & (_U8(v - v_lo) <= v_span)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _row_classes3(pixels, bgr, n, boxes, out):
+    """Signatures of ``n`` packed pixels for at most three boxes, in one loop with no row buffers.
+
+    The levels never leave the vector registers: each pixel's H, S and V
+    are tested against the boxes where they are computed. Fewer than three
+    boxes are padded by repeating the highest, which changes nothing (a box
+    tested twice in a row gives the same answer). The box fields are read
+    into scalars before the loop, which LLVM then vectorises.
+    """
+    k = boxes.shape[0]
+    b1 = min(1, k - 1)
+    b2 = min(2, k - 1)
+    k0, hl0, hs0, sl0, ss0, vl0, vs0 = boxes[0, 0], boxes[0, 1], boxes[0, 2], boxes[0, 3], boxes[0, 4], boxes[0, 5], boxes[0, 6]
+    k1, hl1, hs1, sl1, ss1, vl1, vs1 = boxes[b1, 0], boxes[b1, 1], boxes[b1, 2], boxes[b1, 3], boxes[b1, 4], boxes[b1, 5], boxes[b1, 6]
+    k2, hl2, hs2, sl2, ss2, vl2, vs2 = boxes[b2, 0], boxes[b2, 1], boxes[b2, 2], boxes[b2, 3], boxes[b2, 4], boxes[b2, 5], boxes[b2, 6]
+    # Two loops rather than a channel index, so each is a constant-stride load.
+    if bgr:
+        for x in range(n):
+            v, d, num = _levels(pixels[3 * x + 2], pixels[3 * x + 1], pixels[3 * x])
+            h, s = _hue_saturation(v, d, num)
+            c = k2 if _in_box(h, s, v, hl2, hs2, sl2, ss2, vl2, vs2) else _U8(0)
+            c = k1 if _in_box(h, s, v, hl1, hs1, sl1, ss1, vl1, vs1) else c
+            out[x] = k0 if _in_box(h, s, v, hl0, hs0, sl0, ss0, vl0, vs0) else c
+    else:
+        for x in range(n):
+            v, d, num = _levels(pixels[3 * x], pixels[3 * x + 1], pixels[3 * x + 2])
+            h, s = _hue_saturation(v, d, num)
+            c = k2 if _in_box(h, s, v, hl2, hs2, sl2, ss2, vl2, vs2) else _U8(0)
+            c = k1 if _in_box(h, s, v, hl1, hs1, sl1, ss1, vl1, vs1) else c
+            out[x] = k0 if _in_box(h, s, v, hl0, hs0, sl0, ss0, vl0, vs0) else c
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def _row_clear(out, n):
     for x in range(n):
@@ -282,6 +333,15 @@ def classify_row(pixels, n, bgr, boxes, h, s, v, out):
     Inlined into its callers, which carve the buffers once per frame (a
     call per row that carved them cost 14 % of the classification).
     """
+    if 1 <= boxes.shape[0] <= 3:
+        _row_classes3(pixels, bgr, n, boxes, out)
+    else:
+        _row_boxes(pixels, n, bgr, boxes, h, s, v, out)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _row_boxes(pixels, n, bgr, boxes, h, s, v, out):
+    """:func:`classify_row` for any number of boxes, through stored H, S and V rows."""
     _row_hsv(pixels, bgr, n, h, s, v)
     _row_clear(out, n)
     for k in range(boxes.shape[0] - 1, -1, -1):
