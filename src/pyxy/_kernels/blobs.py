@@ -58,7 +58,7 @@ form in the same process):
 | two float32 divisions (1044480 / v and 1048576 / 6d) instead of one | 21 B | about 1.1x for the S/H loop |
 | levels, then H and S, in two loops through row buffers | 21 B | 1.15x (fused since) |
 | a classifier called per row that carved its buffers each time | 21 B | 1.14x (carved once per frame since) |
-| three boxes tested on stored uint8 H, S, V rows, not in the levels loop | 21 B | 1.11x (astronaut), 1.06x (rocket, one box) |
+| three boxes tested on stored uint8 H, S, V rows, not in the loop | 21 B | 1.11x (astronaut), 1.06x (rocket) |
 | all seven boxes in the levels loop, the unused ones padded | 21 B | 1.19x with three real boxes |
 
 Measure kernels where they are used (``find_band``), not only in a harness
@@ -267,6 +267,12 @@ def _in_box(h, s, v, h_lo, h_span, s_lo, s_span, v_lo, v_span):  # pragma: no co
     return (_U8(h - h_lo) <= h_span) & (_U8(s - s_lo) <= s_span) & (_U8(v - v_lo) <= v_span)
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _box_fields(boxes, k):  # pragma: no cover - inlined by numba
+    """Row ``k`` of ``boxes`` as seven scalars: slot, hue_min, hue_span, sat_min, sat_span, val_min, val_span."""
+    return boxes[k, 0], boxes[k, 1], boxes[k, 2], boxes[k, 3], boxes[k, 4], boxes[k, 5], boxes[k, 6]
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def _row_classes3(pixels, bgr, n, boxes, out):
     """Signatures of ``n`` packed pixels for at most three boxes, in one loop with no row buffers.
@@ -280,9 +286,9 @@ def _row_classes3(pixels, bgr, n, boxes, out):
     k = boxes.shape[0]
     b1 = min(1, k - 1)
     b2 = min(2, k - 1)
-    k0, hl0, hs0, sl0, ss0, vl0, vs0 = boxes[0, 0], boxes[0, 1], boxes[0, 2], boxes[0, 3], boxes[0, 4], boxes[0, 5], boxes[0, 6]
-    k1, hl1, hs1, sl1, ss1, vl1, vs1 = boxes[b1, 0], boxes[b1, 1], boxes[b1, 2], boxes[b1, 3], boxes[b1, 4], boxes[b1, 5], boxes[b1, 6]
-    k2, hl2, hs2, sl2, ss2, vl2, vs2 = boxes[b2, 0], boxes[b2, 1], boxes[b2, 2], boxes[b2, 3], boxes[b2, 4], boxes[b2, 5], boxes[b2, 6]
+    k0, hl0, hs0, sl0, ss0, vl0, vs0 = _box_fields(boxes, 0)
+    k1, hl1, hs1, sl1, ss1, vl1, vs1 = _box_fields(boxes, b1)
+    k2, hl2, hs2, sl2, ss2, vl2, vs2 = _box_fields(boxes, b2)
     # Two loops rather than a channel index, so each is a constant-stride load.
     if bgr:
         for x in range(n):
