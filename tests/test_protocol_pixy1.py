@@ -15,6 +15,7 @@ import struct
 import time
 from collections.abc import Sequence
 
+import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
@@ -178,6 +179,89 @@ def test_bad_arguments() -> None:
     assert decoder.close() == []
     with pytest.raises(ProtocolError, match="close"):
         decoder.feed(b"\0")
+
+
+def test_decoder_options_are_checked() -> None:
+    for bad in (0, -1, 1.5, True, None):
+        with pytest.raises(ParameterError, match="max_blocks"):
+            Decoder(max_blocks=bad)  # type: ignore[arg-type]
+    with pytest.raises(ParameterError, match="frame_size"):
+        Decoder(frame_size=(320, 0))
+
+
+def test_feed_takes_bytes_like_objects_only() -> None:
+    # Decoder.feed(5) used to feed five zero bytes; a numpy array raised AttributeError.
+    for make in (Decoder, CommandDecoder):
+        for bad in (5, "55aa", [0x55, 0xAA], np.zeros(2, np.uint16), None):
+            with pytest.raises(TypeError, match="data") as info:
+                make().feed(bad)  # type: ignore[arg-type]
+            assert isinstance(info.value, PyxyError)
+    for good in (np.frombuffer(CAPTURE, np.uint8), memoryview(CAPTURE), bytearray(CAPTURE), CAPTURE):
+        decoder = Decoder()
+        assert decoder.feed(b"\0") + decoder.feed(good) + decoder.close() == [Frame.from_blocks([CAPTURE_BLOCK])]
+        assert decode_commands(np.frombuffer(encode_command(SetLED(1, 2, 3)), np.uint8)) == [SetLED(1, 2, 3)]
+
+
+def _raw_block(link: str, signature: int, x: int, y: int, width: int, height: int, angle: int | None = None) -> bytes:
+    # A block with a matching checksum, whatever its fields (encode_frame checks only that they fit a word).
+    order = "<" if link != "spi" else ">"
+    fields = [signature, x, y, width, height] + ([] if angle is None else [angle & 0xFFFF])
+    sync = pixy1.Word.PIXY_START_WORD if angle is None else pixy1.Word.PIXY_START_WORD_CC
+    return struct.pack(f"{order}{2 + len(fields)}H", sync, sum(fields) & 0xFFFF, *fields)
+
+
+@pytest.mark.parametrize(
+    ("fields", "why"),
+    [
+        ((1, 12900, 40, 7680, 3), "x: damage the checksum let through"),
+        ((0, 1, 1, 1, 1), "signature 0"),
+        ((8, 1, 1, 1, 1), "signature 8 in a normal block"),
+        ((1, 1, 1, 1, 1, 0), "a normal signature in a colour-code block"),
+        ((0o10, 1, 1, 1, 1, 0), "0o10 is no colour code"),
+        ((0o123456, 1, 1, 1, 1, 0), "six members"),
+        ((0o12, 1, 1, 1, 1, 181), "angle"),
+        ((0o12, 1, 1, 1, 1, -181), "angle"),
+        ((1, 320, 1, 1, 1), "x"),
+        ((1, 1, 200, 1, 1), "y"),
+        ((1, 1, 1, 321, 1), "width"),
+        ((1, 1, 1, 1, 0), "height 0"),
+        ((1, 1, 1, 1, 201), "height"),
+    ],
+)
+@pytest.mark.parametrize("link", ["uart", "spi"])
+def test_implausible_blocks_are_dropped_and_counted(link: str, fields: tuple[int, ...], why: str) -> None:
+    # Issue 15, item 2: the checksum is a plain sum; every field is checked against Pixy's ranges.
+    good = [Block(1, 319, 199, 0, 200), Block(0o77777, 0, 0, 320, 1, angle=-180)]  # every field at its limit
+    start = encode_frame([Block(1, 1, 1, 1, 1)], link)[:2]  # the frame-start word
+    data = start + encode_frame(good, link)[2:16] + _raw_block(link, *fields) + encode_frame(good, link)[16:]
+    decoded, stats = three_ways(link, data + b"\0\0")
+    assert blocks_of(decoded) == [good], why
+    assert decoded[0].dropped_blocks == 1
+    assert (stats.implausible, stats.checksum_errors, stats.blocks) == (1, 0, 2)
+    if "colour-code block" not in why:  # a Block does not say which sync it came with
+        assert not Decoder(link).block_ok(Block(*fields))  # type: ignore[arg-type]
+    assert all(Decoder(link).block_ok(block) for block in good)
+    if why in ("x", "y", "width", "height"):  # a decoder told of a larger frame takes them
+        (frame,) = decode(data + b"\0\0", link, frame_size=(1000, 1000))  # type: ignore[arg-type]
+        assert len(frame) == 3
+
+
+def test_an_endless_frame_is_split_at_the_most_blocks_a_pixy_sends() -> None:
+    # Issue 15, item 3: "55 aa" then valid blocks that never end grew memory without bound.
+    block = encode_frame([Block(3, 10, 20, 5, 6)])[2:]
+    decoder = Decoder()
+    assert decoder.feed(b"\x55\xaa") == []
+    sizes = []
+    for _ in range(50):  # 50 chunks of 60 blocks: frames come out while the frame "goes on"
+        sizes += [len(frame) for frame in decoder.feed(block * 60)]
+    assert sizes == [pixy1.MAX_FRAME_BLOCKS] * (50 * 60 // pixy1.MAX_FRAME_BLOCKS - 1)
+    assert decoder.stats.frames_split == len(sizes)
+    assert sum(len(array) for array in decoder._carry) < pixy1.MAX_FRAME_BLOCKS  # what is held back
+    assert [len(frame) for frame in decoder.close()] == [pixy1.MAX_FRAME_BLOCKS]
+    # Any chunking splits at the same places; a smaller bound is an option.
+    frames, stats = feeding.three_ways(lambda: Decoder(max_blocks=7), b"\x55\xaa" + block * 30, [3, 1, 40])
+    assert [len(frame) for frame in frames] == [7, 7, 7, 7, 2]
+    assert stats.frames_split == 4
 
 
 def test_frame_api() -> None:
@@ -417,7 +501,7 @@ def test_a_long_frame_fed_in_chunks_is_linear() -> None:
     def seconds(count: int) -> float:
         data = encode_frame([Block(1 + i % 7, i % 320, i % 200, 3, 4) for i in range(count)]) + b"\0\0"
         t0 = time.perf_counter()
-        frames, _ = feeding.feed(Decoder, data, [64])
+        frames, _ = feeding.feed(lambda: Decoder(max_blocks=count), data, [64])
         elapsed = time.perf_counter() - t0
         assert [len(frame) for frame in frames] == [count]
         return elapsed
@@ -474,7 +558,8 @@ def test_commands_in_garbage() -> None:
     decoder = CommandDecoder()
     assert decoder.feed(data) + decoder.close() == [SetBrightness(9)]
     assert decoder.stats.resyncs == 1
-    assert decode_commands(b"\x00\xff\x00\xfe\x05") == [SetBrightness(5)]  # a cut-off servo hid it
+    assert decode_commands(b"\x00\xff\x00\x00\xfe\x05") == [SetBrightness(5)]  # a cut-off servo hid it
+    assert decode_commands(b"\x00\xff\x00\xfe\x05") == []  # ... and without an idle byte, it is noise
     spi = b"\x5a\x00\x42" + encode_command(SetLED(9, 8, 7), "spi") + b"\x5b"
     decoder = CommandDecoder("spi")
     assert decoder.feed(spi) + decoder.close() == [SetLED(9, 8, 7)]
@@ -488,3 +573,30 @@ def test_commands_in_garbage() -> None:
 def test_fuzz_commands(link: str, data: bytes) -> None:
     found = decode_commands(data, link)  # type: ignore[arg-type]
     assert all(encode_command(c, link) in data for c in found)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("link", LINKS)
+def test_garbage_makes_no_commands(link: str) -> None:
+    # Issue 15, item 5: 100 KB of garbage used to decode as commands (2 in the
+    # issue's run, 1 to 6 per seed here): they carry no checksum.
+    for seed in range(3):
+        data = random.Random(seed).randbytes(100_000)
+        decoder = CommandDecoder(link)  # type: ignore[arg-type]
+        assert decoder.feed(data) + decoder.close() == []
+        assert decoder.stats.rejected == decoder.stats.resyncs
+        assert decoder.stats.rejected > 0 or link == "spi"  # SPI garbage rarely holds even one 5b word pair
+
+
+@given(
+    link=links,
+    sent=st.lists(commands, min_size=1, max_size=6),
+    noise=st.lists(st.binary(max_size=12), min_size=6, max_size=6),
+)
+def test_commands_after_garbage_and_an_idle_byte_survive(
+    link: str, sent: list[pixy1.Command], noise: list[bytes]
+) -> None:
+    # The framing rule costs nothing on a host line that idles between commands.
+    idle = b"\x5a\x00" if link == "spi" else b"\x00"
+    data = b"".join(n + idle + encode_command(c, link) for n, c in zip(noise, sent, strict=False))  # type: ignore[arg-type]
+    got = decode_commands(data, link)  # type: ignore[arg-type]
+    assert [c for c in got if c in sent] == sent

@@ -15,13 +15,14 @@ import struct
 import time
 from collections.abc import Sequence
 
+import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
 import feeding
 from pyxy import Block, Blocks
-from pyxy.errors import ProtocolError
+from pyxy.errors import ProtocolError, PyxyError
 from pyxy.protocol import pixy2
 from pyxy.protocol.pixy2 import (
     PACKETS,
@@ -72,9 +73,17 @@ def ascii_text(size: int) -> st.SearchStrategy[str]:
     return st.text(st.characters(min_codepoint=1, max_codepoint=127), max_size=size)
 
 
-wire_blocks = st.builds(
-    Block, signature=u16, x=u16, y=u16, width=u16, height=u16, angle=i16, index=u8, age=u8
+colour_codes = st.lists(st.integers(1, 7), min_size=2, max_size=5).map(lambda d: int("".join(map(str, d)), 8))
+# Pixy2's ranges (316x208 frame, angles -180..180 on colour codes only): what a real Pixy2 sends.
+plain_blocks = st.builds(
+    Block, signature=st.integers(1, 7), x=st.integers(0, 315), y=st.integers(0, 207),
+    width=st.integers(1, 316), height=st.integers(1, 208), index=u8, age=u8,
 )  # fmt: skip
+code_blocks = st.builds(
+    Block, signature=colour_codes, x=st.integers(0, 315), y=st.integers(0, 207),
+    width=st.integers(1, 316), height=st.integers(1, 208), angle=st.integers(-180, 180), index=u8, age=u8,
+)  # fmt: skip
+wire_blocks = st.one_of(plain_blocks, code_blocks)
 features = st.builds(
     FeaturesReply,
     st.lists(st.builds(Vector, u8, u8, u8, u8, u8, u8), max_size=5).map(tuple),
@@ -204,6 +213,7 @@ def test_every_request_and_reply_of_the_spec_table() -> None:
         (VersionReply(1, 2, 3, 4, "x" * 11), "firmware_type"),
         (BlocksReply.from_blocks([Block(1, 1, 1, 1, 1)] * 19), "18"),
         (BlocksReply.from_blocks([Block(1, 1, 1, 1, 1, index=256)]), "index"),
+        (BlocksReply.from_blocks([Block(3, 1, 1, 1, 1, angle=5)]), "angle 0"),
         (FeaturesReply(intersections=(Intersection(1, 1, tuple(Branch(0, 0) for _ in range(7))),)), "branches"),
         (FeaturesReply(vectors=tuple(Vector(0, 0, 0, 0, 0) for _ in range(43))), "253"),
         (GetFeatures(request=2), "request"),
@@ -222,9 +232,9 @@ def test_encode_needs_a_packet() -> None:
 
 
 def test_unknown_index_and_age_are_sent_as_zero() -> None:
-    [reply] = decode(encode(BlocksReply.from_blocks([Block(3, 4, 5, 6, 7, angle=-45)])))
+    [reply] = decode(encode(BlocksReply.from_blocks([Block(0o34, 4, 5, 6, 7, angle=-45)])))
     assert isinstance(reply, BlocksReply)
-    assert reply.blocks[0] == Block(3, 4, 5, 6, 7, angle=-45, index=0, age=0)
+    assert reply.blocks[0] == Block(0o34, 4, 5, 6, 7, angle=-45, index=0, age=0)
 
 
 def test_error_codes_are_named_and_unknown_ones_kept() -> None:
@@ -333,6 +343,92 @@ def test_closed_parser() -> None:
     assert parser.close() == []
     with pytest.raises(ProtocolError, match="close"):
         parser.feed(CAPTURE)
+    with pytest.raises(ProtocolError, match="close"):
+        parser.flush()
+
+
+ONE_BLOCK = encode(BlocksReply.from_blocks([Block(signature=1, x=100, y=50, width=40, height=30, index=3, age=12)]))
+
+
+def test_a_damaged_reply_that_passes_the_checksum_is_dropped() -> None:
+    # Issue 15, item 2: drop byte 9 and append an idle 0x00; the plain-sum
+    # checksum still matches, and the parser used to report
+    # signature=1, x=12900, height=0, angle=768.
+    damaged = bytearray(ONE_BLOCK)
+    del damaged[9]
+    damaged += b"\x00"
+    assert sum(damaged[6:]) & 0xFFFF == damaged[4] | damaged[5] << 8  # the checksum does not see it
+    packets, stats = three_ways(bytes(damaged) + encode(ResultReply(5)))
+    assert packets == [ResultReply(5)]
+    assert (stats.implausible, stats.checksum_errors, stats.blocks) == (1, 0, 0)
+    assert stats.resyncs == 1
+
+
+@pytest.mark.parametrize(
+    ("block", "why"),
+    [
+        (Block(0, 1, 1, 1, 1), "signature 0"),
+        (Block(8, 1, 1, 1, 1, angle=0), "0o10 is no colour code"),
+        (Block(0o123456, 1, 1, 1, 1), "six members"),
+        (Block(0o12, 1, 1, 1, 1, angle=181), "angle"),
+        (Block(0o12, 1, 1, 1, 1, angle=-181), "angle"),
+        (Block(1, 316, 1, 1, 1), "x"),
+        (Block(1, 1, 208, 1, 1), "y"),
+        (Block(1, 1, 1, 0, 1), "width 0"),
+        (Block(1, 1, 1, 317, 1), "width"),
+        (Block(1, 1, 1, 1, 0), "height 0"),
+        (Block(1, 1, 1, 1, 209), "height"),
+    ],
+)
+def test_implausible_blocks_drop_their_reply(block: Block, why: str) -> None:
+    good = Block(0o12, 315, 207, 316, 208, angle=-180, index=255, age=255)  # every field at its limit
+    packets, stats = three_ways(encode(BlocksReply.from_blocks([good, block])) + CAPTURE)
+    assert packets == [BlocksReply.from_blocks([CAPTURE_BLOCK])], why
+    assert stats.implausible == 1
+    # A parser told of a larger frame takes what lies inside it.
+    if why in ("x", "y", "width", "height"):
+        big = Parser(frame_size=(1000, 1000))
+        assert len(big.feed(encode(BlocksReply.from_blocks([good, block])))) == 1
+
+
+def test_frame_size_is_checked() -> None:
+    for bad in ((0, 10), (10,), [316, 208], (316.0, 208), (True, 1)):
+        with pytest.raises(PyxyError, match="frame_size"):
+            Parser(frame_size=bad)  # type: ignore[arg-type]
+
+
+def test_flush_searches_past_a_header_whose_payload_never_came() -> None:
+    # Issue 15, item 1, the parser's half: "af c1 31 ff" claims 255 bytes of
+    # line features, which would swallow the reply that follows; when the
+    # line goes quiet, flush() takes the header for noise.
+    parser = Parser()
+    assert parser.feed(bytes.fromhex("af c1 31 ff") + ONE_BLOCK) == []
+    assert parser.buffered == 4 + len(ONE_BLOCK)
+    [reply] = parser.flush()
+    assert isinstance(reply, BlocksReply)
+    assert parser.buffered == 0
+    assert parser.stats.resyncs == 1
+    assert parser.flush() == []
+    assert parser.feed(encode(ResultReply(1))) == [ResultReply(1)]  # feeding goes on
+
+
+def test_damaged_types_name_what_failed_its_checksum() -> None:
+    bad = bytearray(encode(ResultReply(1)))
+    bad[-1] ^= 1
+    parser = Parser()
+    parser.feed(bytes(bad) + bytes.fromhex("af c1 99 01 00 00 00"))  # an unknown type is no damaged packet
+    assert parser.damaged_types == {PacketType.PIXY_TYPE_RESPONSE_RESULT}
+
+
+def test_feed_takes_bytes_like_objects_only() -> None:
+    # feed(5) used to feed five zero bytes; a numpy array raised a broadcast error.
+    for bad in (5, "af c1", [0xAF, 0xC1], np.zeros(3, np.uint16)):
+        with pytest.raises(TypeError, match="data") as info:
+            Parser().feed(bad)  # type: ignore[arg-type]
+        assert isinstance(info.value, PyxyError)
+    for good in (np.frombuffer(CAPTURE, np.uint8), memoryview(CAPTURE), bytearray(CAPTURE)):
+        parser = Parser()
+        assert parser.feed(b"\x01") + parser.feed(good) == [BlocksReply.from_blocks([CAPTURE_BLOCK])]
 
 
 # --------------------------------------------------------------------------- fuzz
@@ -346,6 +442,7 @@ def check_invariants(data: bytes) -> None:
         assert decode(encode(packet, checksum=False)) == [packet]
         if isinstance(packet, BlocksReply):
             assert encode(packet)[6:] in data
+            assert pixy2.block_fields_ok(np.frombuffer(encode(packet)[6:], pixy2.BLOCKS_WIRE_DTYPE)).all()
     assert stats.packets == len(packets)
     assert stats.bytes_skipped + stats.idle_bytes <= len(data)
 

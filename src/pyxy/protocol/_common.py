@@ -16,22 +16,29 @@ from __future__ import annotations
 
 import dataclasses
 import gc
+import itertools
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
+from enum import IntEnum
 from typing import Any, Literal, TypeAlias
 
 import numpy as np
 
 from pyxy.blocks import BLOCK_DTYPE, Block, Blocks
-from pyxy.errors import ParameterError, ProtocolError
+from pyxy.errors import ParameterError, ParameterTypeError, ProtocolError
 
 __all__ = [
     "LINKS",
+    "MAX_CODE_MEMBERS",
+    "SIGNATURE_KINDS",
     "WIRE_FIELDS",
     "BlockRows",
     "BytesLike",
     "Link",
+    "SignatureKind",
+    "as_bytes",
     "byte_order",
+    "check_frame_size",
     "check_int",
     "constructor",
     "count_skipped",
@@ -43,11 +50,77 @@ __all__ = [
 Link: TypeAlias = Literal["uart", "i2c", "spi"]
 LINKS: tuple[Link, ...] = ("uart", "i2c", "spi")
 
-#: What the decoders accept from ``feed``.
+#: What the decoders accept from ``feed`` (any other object with one-byte items
+#: through the buffer protocol, such as a uint8 numpy array, works too; see :func:`as_bytes`).
 BytesLike: TypeAlias = bytes | bytearray | memoryview
+
+
+def as_bytes(data: object, what: str = "data") -> bytes | bytearray:
+    """``data`` as ``bytes`` or ``bytearray``, for a decoder's ``feed``.
+
+    bytes and bytearray pass as they are (no copy); anything else that
+    exposes one-byte items through the buffer protocol (a memoryview, an
+    ``array.array("B")``, a uint8 or int8 numpy array of any shape, taken in
+    C order) is copied into bytes. Anything else raises
+    :class:`~pyxy.errors.ParameterTypeError` (a ``TypeError``) naming
+    ``what``: an int in particular, which ``bytes(5)`` would quietly turn
+    into five zero bytes, and arrays of wider items, whose byte order would
+    be a guess.
+
+    Examples
+    --------
+    >>> as_bytes(np.array([0x55, 0xAA], np.uint8))
+    b'U\xaa'
+    >>> as_bytes(5)
+    Traceback (most recent call last):
+    ...
+    pyxy.errors.ParameterTypeError: data must be bytes-like (bytes, bytearray, memoryview, a uint8 array), got int
+    """
+    if isinstance(data, (bytes, bytearray)):
+        return data
+    try:
+        view = memoryview(data)  # type: ignore[arg-type]
+    except TypeError:
+        raise ParameterTypeError(
+            f"{what} must be bytes-like (bytes, bytearray, memoryview, a uint8 array), got {type(data).__name__}"
+        ) from None
+    if view.itemsize != 1 or view.format not in ("B", "b", "c", "<B", ">B", "=B", "<b", ">b", "=b"):
+        raise ParameterTypeError(
+            f"{what} must hold one-byte items (uint8), got {type(data).__name__} "
+            f"of format {view.format!r} and {view.itemsize}-byte items"
+        )
+    return view.tobytes()
+
 
 #: The block fields both wire formats carry, in their wire order.
 WIRE_FIELDS = ("signature", "x", "y", "width", "height", "angle")
+
+
+class SignatureKind(IntEnum):
+    """What a 16-bit signature field can be on both wires."""
+
+    NONE = 0  # no signature Pixy sends: 0, 8 and above that is no colour code
+    NORMAL = 1  # a single colour, 1..7
+    COLOR_CODE = 2  # octal digits 1..7, one per member: 2 to MAX_CODE_MEMBERS of them
+
+
+#: A colour code has 2..5 members (the firmware caps a code at 5 blobs).
+MAX_CODE_MEMBERS = 5
+
+
+def _signature_kinds() -> bytes:
+    kinds = bytearray(1 << 16)
+    for signature in range(1, 8):
+        kinds[signature] = SignatureKind.NORMAL
+    for members in range(2, MAX_CODE_MEMBERS + 1):
+        for digits in itertools.product(range(1, 8), repeat=members):
+            kinds[int("".join(map(str, digits)), 8)] = SignatureKind.COLOR_CODE
+    return bytes(kinds)
+
+
+#: ``SIGNATURE_KINDS[signature]`` is the :class:`SignatureKind` of every 16-bit
+#: value (a bytes table: one index per block on the decoders' hot path).
+SIGNATURE_KINDS = _signature_kinds()
 
 
 def _unknown_record() -> np.void:
@@ -89,6 +162,17 @@ def count_skipped(buf: bytes | bytearray, start: int, end: int, idle: bytes) -> 
     for value in idle:
         quiet += buf.count(value, start, end)
     return end - start - quiet, quiet
+
+
+def check_frame_size(frame_size: object) -> tuple[int, int]:
+    """``frame_size`` as ``(width, height)`` if it is two ints in 1..65535, else :class:`ParameterError`."""
+    if (
+        not isinstance(frame_size, tuple)
+        or len(frame_size) != 2
+        or not all(isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= 0xFFFF for v in frame_size)
+    ):
+        raise ParameterError(f"frame_size must be (width, height), two ints in 1..65535, got {frame_size!r}")
+    return frame_size[0], frame_size[1]
 
 
 def check_int(what: str, value: object, low: int, high: int) -> int:

@@ -17,6 +17,7 @@ that only reads sends ``5a 00``.
 
 from __future__ import annotations
 
+import bisect
 import re
 import struct
 from dataclasses import dataclass
@@ -24,7 +25,7 @@ from enum import IntEnum
 from typing import TypeAlias
 
 from pyxy.errors import ProtocolError
-from pyxy.protocol._common import BytesLike, Link, byte_order, check_int, count_skipped
+from pyxy.protocol._common import BytesLike, Link, as_bytes, byte_order, check_int, count_skipped
 
 __all__ = [
     "RCS_MAX_POS",
@@ -156,22 +157,45 @@ class CommandStats:
         Bytes that were neither part of a command nor idle.
     idle_bytes:
         Idle bytes: zeros between commands; on SPI, the host's ``5a 00`` words.
-    resyncs:
-        Command syncs rejected (a servo position above 1000) and searched past.
+    rejected:
+        Command syncs found whose command was not well formed (see
+        :class:`CommandDecoder`) and searched past: on UART and I2C one
+        that does not start where a host starts one, on SPI one whose
+        bytes are not in consecutive ``5b`` words, and a servo position
+        above 1000 on any link.
     """
 
     commands: int = 0
     bytes_skipped: int = 0
     idle_bytes: int = 0
-    resyncs: int = 0
+    rejected: int = 0
+
+    @property
+    def resyncs(self) -> int:
+        """``rejected``, under the name the other decoders' stats use."""
+        return self.rejected
 
 
 class CommandDecoder:
     """Host-to-Pixy 1 commands from the bytes a host sent, fed in chunks of any size.
 
-    Commands have no checksum, so the decoder can only check their shape:
-    ``00 ff``/``00 fe``/``00 fd`` then the right number of bytes, servo
-    positions at most 1000. Anything else is skipped and counted.
+    Commands carry no checksum, so a command is accepted only in the fixed
+    layout Pixy's host code sends it in (TPixy.h: each command is one
+    write of ``00 ff``/``00 fe``/``00 fd`` and its 4, 1 or 3 bytes, and the
+    host sends nothing else):
+
+    - UART and I2C: the command starts where a host starts one: at the
+      start of the stream, right after the previous command, or after an
+      idle zero byte. A ``00 fd`` in the middle of other bytes is noise.
+    - SPI: every byte of the command rides in its own ``5b`` word, one
+      word after another, with no idle word or out-of-step byte between.
+    - Servo positions are at most 1000.
+
+    Anything else is skipped and counted (``stats.rejected``). Random bytes
+    then make a command about once in 8 MB on UART (a zero, then ``00 fd``
+    or ``00 fe``: 2**-23 per byte) and practically never on SPI; the
+    rule's cost is that a command right after garbage, with no idle byte
+    between, is lost too.
 
     Parameters
     ----------
@@ -179,12 +203,14 @@ class CommandDecoder:
         ``"uart"``, ``"i2c"`` or ``"spi"`` (host words ``5b xx``, idle ``5a 00``).
     """
 
-    __slots__ = ("_closed", "_payload", "_spi", "_words", "stats")
+    __slots__ = ("_boundary", "_closed", "_gaps", "_payload", "_spi", "_words", "stats")
 
     def __init__(self, link: Link = "uart") -> None:
         self._spi = byte_order(link) == ">"
         self._words = bytearray()  # SPI only: raw host words not unwrapped yet
         self._payload = bytearray()  # command bytes not decided yet
+        self._gaps: list[int] = []  # SPI only: payload indices with an idle word or a stray byte just before
+        self._boundary = True  # the first payload byte is where a command may start (UART, I2C)
         self._closed = False
         self.stats = CommandStats()
 
@@ -193,12 +219,18 @@ class CommandDecoder:
 
         Raises
         ------
+        ParameterTypeError
+            ``data`` is not bytes-like (a TypeError).
         ProtocolError
             The decoder was closed.
         """
+        data = as_bytes(data)
         if self._closed:
             raise ProtocolError("feed() after close(): make a new CommandDecoder for a new stream")
-        self._payload += self._unwrap(data) if self._spi else data
+        if self._spi:
+            self._unwrap(data)
+        else:
+            self._payload += data
         return self._scan(final=False)
 
     def close(self) -> list[Command]:
@@ -211,36 +243,48 @@ class CommandDecoder:
             self._words.clear()
         return self._scan(final=True)
 
-    def _unwrap(self, data: BytesLike) -> bytes:
+    def _unwrap(self, data: bytes | bytearray) -> None:
         # Host words on SPI: 5b xx carries xx, 5a 00 is idle, anything else
-        # is out of step and costs one byte. Host traffic is a few bytes per
-        # frame, so a word loop is fine here.
+        # is out of step and costs one byte; both of these are a gap no
+        # command may span. Host traffic is a few bytes per frame, so a word
+        # loop is fine here.
         words = self._words
         words += data
-        out = bytearray()
+        out = self._payload
+        gaps = self._gaps
         i, n = 0, len(words)
         while i + 2 <= n:
             if words[i] == SpiHostByte.PIXY_SYNC_BYTE_DATA:
                 out.append(words[i + 1])
                 i += 2
-            elif words[i] == SpiHostByte.PIXY_SYNC_BYTE and words[i + 1] == 0:
+                continue
+            if words[i] == SpiHostByte.PIXY_SYNC_BYTE and words[i + 1] == 0:
                 self.stats.idle_bytes += 2
                 i += 2
             else:
                 self.stats.bytes_skipped += 1
                 i += 1
+            if not gaps or gaps[-1] != len(out):
+                gaps.append(len(out))
         del words[:i]
-        return bytes(out)
 
     def _scan(self, final: bool) -> list[Command]:
         buf, n, pos = self._payload, len(self._payload), 0
         stats = self.stats
-        scale = 2 if self._spi else 1  # wire bytes per command byte
+        spi, gaps = self._spi, self._gaps
+        scale = 2 if spi else 1  # wire bytes per command byte
+        last_end = 0 if self._boundary else -1  # where the last accepted command ended
 
         def skip(end: int) -> None:
             skipped, quiet = count_skipped(buf, pos, end, _IDLE)
             stats.bytes_skipped += skipped * scale
             stats.idle_bytes += quiet * scale
+
+        def well_formed(c: int, size: int) -> bool:
+            if spi:  # no gap strictly inside the command's words
+                k = bisect.bisect_right(gaps, c)
+                return k == len(gaps) or gaps[k] >= c + size
+            return c == last_end or (c > 0 and buf[c - 1] == 0)
 
         commands: list[Command] = []
         while True:
@@ -260,16 +304,19 @@ class CommandDecoder:
                 skip(c + 1)  # cut short by the end of the stream; a shorter command may start inside
                 pos = c + 1
                 continue
-            command = _parse_command(buf, c)
+            command = _parse_command(buf, c) if well_formed(c, size) else None
             if command is None:
-                stats.resyncs += 1
+                stats.rejected += 1
                 skip(c + 1)
                 pos = c + 1
                 continue
             skip(c)
             commands.append(command)
-            pos = c + size
+            pos = last_end = c + size
+        self._boundary = pos == last_end or (pos > 0 and buf[pos - 1] == 0)
         del buf[:pos]
+        if gaps:
+            self._gaps = [g - pos for g in gaps if g > pos]
         stats.commands += len(commands)
         return commands
 

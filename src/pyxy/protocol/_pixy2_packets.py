@@ -434,8 +434,14 @@ _WIRE_BLOCK = struct.Struct("<5HhBB")
 
 
 def _block_bytes(i: int, block: Block) -> bytes:
+    signature = check_int(f"blocks[{i}].signature", block.signature, 0, 0xFFFF)
+    if 1 <= signature <= 7 and block.angle:
+        raise ProtocolError(
+            f"blocks[{i}] has signature {signature} (a normal block, 1..7), which Pixy2 sends with angle 0, "
+            f"but angle={block.angle!r}; only colour codes (signature > 7) carry an angle"
+        )
     return _WIRE_BLOCK.pack(
-        check_int(f"blocks[{i}].signature", block.signature, 0, 0xFFFF),
+        signature,
         check_int(f"blocks[{i}].x", block.x, 0, 0xFFFF),
         check_int(f"blocks[{i}].y", block.y, 0, 0xFFFF),
         check_int(f"blocks[{i}].width", block.width, 0, 0xFFFF),
@@ -446,9 +452,9 @@ def _block_bytes(i: int, block: Block) -> bytes:
     )
 
 
-def _blocks_array(data: bytes) -> np.ndarray:
-    # Concatenated 14-byte wire blocks -> a read-only BLOCK_DTYPE array.
-    wire = np.frombuffer(data, BLOCKS_WIRE_DTYPE)
+def _blocks_array(data: bytes | np.ndarray) -> np.ndarray:
+    # Concatenated 14-byte wire blocks (or their BLOCKS_WIRE_DTYPE view) -> a read-only BLOCK_DTYPE array.
+    wire = data if isinstance(data, np.ndarray) else np.frombuffer(data, BLOCKS_WIRE_DTYPE)
     array = new_block_array(len(wire))
     for name in BLOCKS_WIRE_DTYPE.names or ():
         array[name] = wire[name]

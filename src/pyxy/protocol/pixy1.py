@@ -30,11 +30,21 @@ wrong, it gets right):
 - A frame starts at ``aa55`` followed by ``aa55``/``aa56``. If a third sync
   follows (``aa55 aa55 aa55``...), the first word was a stray and the frame
   starts one word later.
-- A block whose checksum fails (or whose signature is 0, which Pixy never
-  sends) is dropped, counted, and the search resumes at the byte after its
-  sync, never after the length it claimed. If a good block then sits where
-  the dropped one would have ended, the frame goes on: that was a corrupt
-  block in a good frame.
+- A block whose checksum fails is dropped, counted, and the search resumes
+  at the byte after its sync, never after the length it claimed. If a good
+  block then sits where the dropped one would have ended, the frame goes
+  on: that was a corrupt block in a good frame.
+- The checksum is a plain 16-bit sum, which a damaged block can pass, so
+  every field is also checked against Pixy's ranges (:meth:`Decoder.block_ok`:
+  a normal block's signature 1..7, a colour code's 2 to 5 octal digits
+  1..7 and angle -180..180, the box centre inside the 320x200 frame); a
+  block outside them is dropped the same way and counted in
+  ``stats.implausible``.
+- A frame holds at most ``max_blocks`` blocks (default 100, the most a
+  Pixy 1 sends: the firmware's ``MAX_BLOBS``). A longer one (a start word,
+  then valid blocks that never end) is reported at that size and its
+  blocks go on in a new frame, counted in ``stats.frames_split``, so
+  memory stays bounded on endless input.
 - A frame is reported once its end is seen (the next word is not a block
   sync, or the next frame starts); ``close()`` reports the last one. A frame
   whose blocks all failed is not reported.
@@ -60,14 +70,18 @@ from enum import IntEnum
 import numpy as np
 
 from pyxy.blocks import Block
-from pyxy.errors import ProtocolError
+from pyxy.errors import ParameterError, ProtocolError
 from pyxy.protocol._common import (
     LINKS,
+    SIGNATURE_KINDS,
     WIRE_FIELDS,
     BlockRows,
     BytesLike,
     Link,
+    SignatureKind,
+    as_bytes,
     byte_order,
+    check_frame_size,
     check_int,
     constructor,
     count_skipped,
@@ -89,7 +103,10 @@ from pyxy.protocol._pixy1_commands import (
 )
 
 __all__ = [
+    "FRAME_SIZE",
     "LINKS",
+    "MAX_ANGLE",
+    "MAX_FRAME_BLOCKS",
     "MAX_NORMAL_SIGNATURE",
     "RCS_MAX_POS",
     "BlockType",
@@ -131,6 +148,13 @@ class BlockType(IntEnum):
 #: Signatures 1..7 are single colours; larger numbers are colour codes whose
 #: octal digits are the member signatures (0o343 = members 3, 4, 3).
 MAX_NORMAL_SIGNATURE = 7
+#: Pixy 1's frame, ``(width, height)``: blocks lie in x 0..319, y 0..199.
+FRAME_SIZE = (320, 200)
+#: Colour-code angles run -180..180 degrees.
+MAX_ANGLE = 180
+#: The most blocks a Pixy 1 sends in one frame (the firmware's ``MAX_BLOBS``;
+#: "Max blocks" is capped at it): the bound a :class:`Decoder` puts on a frame.
+MAX_FRAME_BLOCKS = 100
 
 _NORMAL_SIZE = 14  # bytes of a normal block: 7 words
 _CC_SIZE = 16  # bytes of a colour-code block: 8 words
@@ -162,7 +186,8 @@ class Frame(BlockRows):
         makes a frame from Block objects.
     dropped_blocks:
         Blocks of this frame the decoder dropped because their checksum
-        failed (always 0 on a clean line).
+        failed or their fields were outside Pixy's ranges (always 0 on a
+        clean line).
     """
 
     array: np.ndarray
@@ -190,6 +215,13 @@ class DecoderStats:
     resyncs:
         Times the decoder rejected a sync it had found (a failed block, a
         start word that began no frame) and searched again from the next byte.
+    implausible:
+        Blocks dropped although their checksum matched, because a field was
+        outside Pixy's ranges (see :meth:`Decoder.block_ok`): damage the
+        plain-sum checksum let through, or a sender that is no Pixy.
+    frames_split:
+        Frames reported at ``max_blocks`` blocks whose blocks went on in a
+        new frame (a real Pixy 1 never sends more than 100).
     """
 
     frames: int = 0
@@ -198,6 +230,8 @@ class DecoderStats:
     bytes_skipped: int = 0
     idle_bytes: int = 0
     resyncs: int = 0
+    implausible: int = 0
+    frames_split: int = 0
 
 
 def encode_frame(blocks: Iterable[Block], link: Link = "uart") -> bytes:
@@ -265,12 +299,20 @@ class Decoder:
     ----------
     link:
         ``"uart"``, ``"i2c"`` or ``"spi"``; sets the byte order.
+    max_blocks:
+        The most blocks a frame may hold (default 100, :data:`MAX_FRAME_BLOCKS`,
+        the most a Pixy 1 sends); a longer frame is reported at this size
+        and its blocks go on in a new frame (``stats.frames_split``).
+    frame_size:
+        ``(width, height)`` the blocks must lie in (default 320x200,
+        :data:`FRAME_SIZE`, Pixy 1's frame); give a larger one to read an
+        emulator that serves larger frames.
 
     Attributes
     ----------
     stats:
         :class:`DecoderStats`: frames, blocks, checksum errors, bytes
-        skipped, idle bytes, resyncs.
+        skipped, idle bytes, resyncs, implausible blocks, split frames.
 
     Examples
     --------
@@ -283,12 +325,18 @@ class Decoder:
     """
 
     __slots__ = (
-        "_buf", "_carry", "_closed", "_dropped", "_high", "_int16", "_next", "_open", "_pos", "_start",
-        "_uint16", "_window", "stats",
+        "_buf", "_carried", "_carry", "_closed", "_dropped", "_frame_size", "_high", "_int16", "_max_blocks",
+        "_next", "_open", "_pos", "_start", "_uint16", "_window", "stats",
     )  # fmt: skip
 
-    def __init__(self, link: Link = "uart") -> None:
+    def __init__(
+        self, link: Link = "uart", *, max_blocks: int = MAX_FRAME_BLOCKS, frame_size: tuple[int, int] = FRAME_SIZE
+    ) -> None:
         order = byte_order(link)
+        if isinstance(max_blocks, bool) or not isinstance(max_blocks, int) or max_blocks < 1:
+            raise ParameterError(f"max_blocks must be an int >= 1, got {max_blocks!r}")
+        self._max_blocks = max_blocks
+        self._frame_size = check_frame_size(frame_size)
         self._start = struct.pack(order + "H", Word.PIXY_START_WORD)
         self._high = 0 if order == ">" else 1  # where in a word its high byte sits
         self._window = struct.Struct(order + "9H").unpack_from  # what Decoder._scan looks at
@@ -300,6 +348,7 @@ class Decoder:
         self._next = 0  # where the open frame's next block would start
         self._dropped = 0  # checksum failures in the open frame
         self._carry: list[np.ndarray] = []  # the open frame's blocks from earlier calls, one array per call
+        self._carried = 0  # how many blocks _carry holds
         self._closed = False
         self.stats = DecoderStats()
 
@@ -311,12 +360,44 @@ class Decoder:
 
         Raises
         ------
+        ParameterTypeError
+            ``data`` is not bytes-like (a TypeError).
         ProtocolError
             The decoder was closed.
         """
+        data = as_bytes(data)
         if self._closed:
             raise ProtocolError("feed() after close(): make a new Decoder for a new stream")
         return self._run(data, final=False)
+
+    def block_ok(self, block: Block) -> bool:
+        """Whether ``block`` has every field in the ranges this decoder accepts.
+
+        A normal block (sync ``aa55``) has signature 1..7; a colour-code
+        block (``aa56``, signature above 7) has 2 to 5 octal digits 1..7 and
+        an angle in -180..180. x and y lie inside the frame (0..319,
+        0..199 by default); width is 0..320 and height 1..200. Width 0 is
+        real: the firmware sends ``right - left`` (its edges inclusive), so a
+        blob one column wide has width 0 (``pyxy.firmware`` sends the same);
+        the height of a blob is at least 2 there, since blobs of 1 or 2 rows
+        are dropped, and pyxy's own pipeline never sends height 0.
+        """
+        width, height = self._frame_size
+        signature, angle = int(block.signature), int(block.angle)
+        if SIGNATURE_KINDS[signature & 0xFFFF] == SignatureKind.NORMAL:
+            plausible = angle == 0 and 0 < signature
+        else:
+            plausible = (
+                SIGNATURE_KINDS[signature & 0xFFFF] == SignatureKind.COLOR_CODE and -MAX_ANGLE <= angle <= MAX_ANGLE
+            )
+        return (
+            plausible
+            and 0 <= signature <= 0xFFFF
+            and 0 <= block.x < width
+            and 0 <= block.y < height
+            and 0 <= block.width <= width
+            and 0 < block.height <= height
+        )
 
     def close(self) -> list[Frame]:
         """End of the stream: return the last frame, if it was complete.
@@ -330,12 +411,12 @@ class Decoder:
         self._closed = True
         return frames
 
-    def _run(self, data: BytesLike, final: bool) -> list[Frame]:
+    def _run(self, data: bytes | bytearray, final: bool) -> list[Frame]:
         if self._buf:
             self._buf += data
             buf: bytes | bytearray = self._buf
         else:  # nothing pending: scan the caller's bytes without copying them
-            buf = data if isinstance(data, (bytes, bytearray)) else bytes(data)
+            buf = data
         found: list[int] = []  # offsets of good blocks in buf: p for a normal block, ~p for a colour code
         ends: list[int] = []  # finished frames, three ints each: their blocks are found[a:b]; dropped
         carried_before = bool(self._open and self._carry)  # the first frame to finish starts with _carry
@@ -369,6 +450,10 @@ class Decoder:
         pos, is_open, nxt, dropped = self._pos, self._open, self._next, self._dropped
         first = 0  # found[first:] belong to the open frame
         carried = bool(is_open and self._carry)  # the open frame has blocks from earlier calls
+        room = self._max_blocks - (self._carried if carried else 0)  # blocks the open frame may still take
+        frame_width, frame_height = self._frame_size
+        kinds = SIGNATURE_KINDS
+        low_angle = 0x10000 - MAX_ANGLE  # the wire word of angle -180
         start, hi = self._start, self._high
         lo = 1 - hi
         window = self._window
@@ -377,8 +462,8 @@ class Decoder:
         need, end_of_frame, block, lone, frame_start, stray, finish = range(7)
         normal_size, colour_size = _NORMAL_SIZE, _CC_SIZE
         append = found.append
-        checksum_errors = resyncs = skipped = idle = 0
-        sum_ok, signature = False, 0
+        checksum_errors = resyncs = skipped = idle = implausible = splits = 0
+        sum_ok, signature, x, y, width, height, angle = False, 0, 0, 0, 0, 0, 0
 
         while True:
             if is_open and pos >= nxt:
@@ -403,21 +488,25 @@ class Decoder:
                 if w0 == normal:
                     if w1 == colour:
                         action, p, size = frame_start, c + 2, colour_size
-                        sum_ok, signature = (w3 + w4 + w5 + w6 + w7 + w8) & 0xFFFF == w2, w3
+                        sum_ok = (w3 + w4 + w5 + w6 + w7 + w8) & 0xFFFF == w2
+                        signature, x, y, width, height, angle = w3, w4, w5, w6, w7, w8
                     elif w1 == normal:
                         if w2 == normal or w2 == colour:
                             action = stray  # aa55 aa55 aa5x: the frame starts one word later
                         else:
                             action, p, size = frame_start, c + 2, normal_size
-                            sum_ok, signature = (w3 + w4 + w5 + w6 + w7) & 0xFFFF == w2, w3
+                            sum_ok = (w3 + w4 + w5 + w6 + w7) & 0xFFFF == w2
+                            signature, x, y, width, height = w3, w4, w5, w6, w7
                     elif searched:
                         action = lone  # a start word followed by no sync starts nothing
                     else:
                         action, p, size = block, c, normal_size
-                        sum_ok, signature = (w2 + w3 + w4 + w5 + w6) & 0xFFFF == w1, w2
+                        sum_ok = (w2 + w3 + w4 + w5 + w6) & 0xFFFF == w1
+                        signature, x, y, width, height = w2, w3, w4, w5, w6
                 elif w0 == colour:  # only at nxt: the search finds PIXY_START_WORD only
                     action, p, size = block, c, colour_size
-                    sum_ok, signature = (w2 + w3 + w4 + w5 + w6 + w7) & 0xFFFF == w1, w2
+                    sum_ok = (w2 + w3 + w4 + w5 + w6 + w7) & 0xFFFF == w1
+                    signature, x, y, width, height, angle = w2, w3, w4, w5, w6, w7
                 else:
                     action = end_of_frame  # after a block, a word that is no sync ends the frame
             elif not searched and c + 2 <= n and not (buf[c + hi] == _SYNC_HIGH and buf[c + lo] in _SYNC_LOWS):
@@ -431,17 +520,36 @@ class Decoder:
                 if action == frame_start:
                     if is_open and (carried or len(found) > first):
                         ends += (first, len(found), dropped)
-                    is_open, carried, dropped, first = True, False, 0, len(found)
-                if sum_ok and signature:
+                    is_open, carried, dropped, first, room = True, False, 0, len(found), self._max_blocks
+                # Pixy's ranges (Decoder.block_ok), inline: this runs once per block.
+                if (
+                    sum_ok
+                    and x < frame_width
+                    and y < frame_height
+                    and width <= frame_width
+                    and 0 < height <= frame_height
+                    and (
+                        kinds[signature] == 1  # SignatureKind.NORMAL
+                        if size == normal_size
+                        else kinds[signature] == 2 and (angle <= MAX_ANGLE or angle >= low_angle)
+                    )
+                ):
                     if c > pos:
                         s, q = count_skipped(buf, pos, c, _IDLE)
                         skipped, idle = skipped + s, idle + q
                     append(p if size == normal_size else ~p)
                     pos = nxt = p + size
+                    room -= 1
+                    if not room:  # the most blocks a Pixy sends: report the frame, go on in a new one
+                        ends += (first, len(found), dropped)
+                        carried, dropped, first, room = False, 0, len(found), self._max_blocks
+                        splits += 1
                 else:
-                    if not sum_ok:
+                    if sum_ok:
+                        implausible += 1
+                    else:
                         checksum_errors += 1
-                        dropped += 1
+                    dropped += 1
                     resyncs += 1
                     s, q = count_skipped(buf, pos, c + 1, _IDLE)
                     skipped, idle = skipped + s, idle + q
@@ -474,6 +582,8 @@ class Decoder:
         stats.resyncs += resyncs
         stats.bytes_skipped += skipped
         stats.idle_bytes += idle
+        stats.implausible += implausible
+        stats.frames_split += splits
         return first, carried
 
     def _frames(
@@ -507,8 +617,10 @@ class Decoder:
             frames[0] = make(rows, frames[0].dropped_blocks)
         if not (self._open and carried):  # the carried frame is over
             self._carry = []
+            self._carried = 0
         if self._open and len(found) > first:
             self._carry.append(self._gather(buf, found[first:]))
+            self._carried += len(found) - first
         self.stats.frames += len(frames)
         self.stats.blocks += blocks
         return frames
@@ -532,8 +644,14 @@ class Decoder:
         return array
 
 
-def decode(data: BytesLike, link: Link = "uart") -> list[Frame]:
-    """All frames in ``data``, as ``Decoder(link)`` fed ``data`` and closed.
+def decode(
+    data: BytesLike,
+    link: Link = "uart",
+    *,
+    max_blocks: int = MAX_FRAME_BLOCKS,
+    frame_size: tuple[int, int] = FRAME_SIZE,
+) -> list[Frame]:
+    """All frames in ``data``, as ``Decoder(link, max_blocks=..., frame_size=...)`` fed ``data`` and closed.
 
     Examples
     --------
@@ -542,6 +660,6 @@ def decode(data: BytesLike, link: Link = "uart") -> list[Frame]:
     >>> (oct(block.signature), block.x, block.y, block.width, block.height, block.angle)
     ('0o343', 273, 170, 25, 8, 146)
     """
-    decoder = Decoder(link)
+    decoder = Decoder(link, max_blocks=max_blocks, frame_size=frame_size)
     with paused_gc():
         return decoder.feed(data) + decoder.close()
