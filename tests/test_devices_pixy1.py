@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import os
+import random
 import threading
+import time
 from collections.abc import Iterator
 
 import pytest
@@ -136,3 +138,46 @@ def test_reader_on_a_pty_times_out_when_the_stream_stops(pty: tuple[BlockingFdLi
         assert reader.read_frame().blocks[0].x == 1
         with pytest.raises(DeviceTimeout):
             next(iter(reader))
+
+
+def test_streamer_sends_at_most_the_blocks_a_pixy_sends() -> None:
+    host, device_end = LoopbackLink.pair()
+    streamer = Pixy1Streamer(device_end, baudrate=None)
+    many = [Block(signature=1, x=i % 320, y=1, width=2, height=2) for i in range(150)]
+    streamer.send_frame(many)
+    assert streamer.blocks_cut == 50
+    frame = Pixy1Reader(host).read_frame()
+    assert len(frame) == p1.MAX_FRAME_BLOCKS
+    assert frame.blocks[-1].x == 99
+
+
+def test_streamer_takes_no_commands_from_garbage() -> None:
+    # Issue 15, item 5: the emulator decoded 2 commands from 100 KB of garbage.
+    host, device_end = LoopbackLink.pair()
+    streamer = Pixy1Streamer(device_end)
+    for seed in range(3):
+        host.write(random.Random(seed).randbytes(100_000))
+    for _ in range(3 * 100_000 // 4096 + 1):  # the streamer reads 4 KiB a poll
+        assert streamer.poll_commands(0.0) == []
+    assert streamer.commands == 0
+    assert streamer.commands_rejected > 0
+    host.write(b"\x00" + p1.encode_command(p1.SetLED(1, 2, 3)))  # after an idle byte, a command is one
+    assert streamer.poll_commands(1.0) == [p1.SetLED(1, 2, 3)]
+
+
+def test_a_command_to_a_pty_that_stops_reading_is_a_timeout(pty: tuple[BlockingFdLink, str]) -> None:
+    # Issue 15, item 4 for Pixy 1: writes are bounded by the reader's timeout.
+    _, path = pty
+    with Pixy1Reader.open_serial(path, timeout=0.3) as reader:
+        fd = reader.link.serial.fd  # type: ignore[attr-defined]
+        os.set_blocking(fd, False)
+        for size in (4096, 1):  # until not one more byte fits
+            try:
+                while True:
+                    os.write(fd, bytes(size))
+            except BlockingIOError:
+                pass
+        t0 = time.monotonic()
+        with pytest.raises(DeviceTimeout, match="SetLED"):
+            reader.set_led(1, 2, 3)
+        assert time.monotonic() - t0 < 0.3 + 0.5

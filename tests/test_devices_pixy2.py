@@ -306,6 +306,56 @@ def test_late_reply_is_not_taken_for_the_next_call(scripted: Callable[..., tuple
     assert pixy.get_resolution() == (316, 208)
 
 
+VERSION = p2.encode(p2.VersionReply(0x2222, 3, 0, 18, "general"))
+
+
+@pytest.mark.parametrize(
+    "noise",
+    [
+        "af c1 31 ff",  # issue 15, item 1: a line-features header claiming 255 bytes, which swallowed the reply
+        "af c1 0f 10 00 00",  # a version header: its "payload" is the real reply's first 16 bytes
+        "af c1 03 01 00 00",  # an ERROR header whose payload is the reply's first byte
+        "ae c1 31 ff",  # the same without a checksum
+    ],
+)
+def test_noise_before_every_reply_loses_no_call(
+    scripted: Callable[..., tuple[Pixy2, ScriptedDevice]], noise: str
+) -> None:
+    pixy, _ = scripted([bytes.fromhex(noise) + VERSION] * 20)
+    for _ in range(20):
+        assert pixy.get_version().firmware_type == "general"
+    assert pixy.stats.timeouts == 0
+    assert pixy.stats.requests == 20  # no request sent twice: noise is no damaged reply
+
+
+def test_noise_that_fails_its_checksum_is_not_a_damaged_reply(
+    scripted: Callable[..., tuple[Pixy2, ScriptedDevice]],
+) -> None:
+    # A false version header takes the reply's first bytes and fails its checksum
+    # before the rest of the reply has arrived: the client must read on, not resend.
+    pixy, device = scripted([])
+
+    def split(_: p2.Packet) -> bytes:
+        device.link.write(bytes.fromhex("af c1 0f 10 00 00") + VERSION[:16])
+        time.sleep(0.02)
+        return VERSION[16:]
+
+    device.script = [split] * 5
+    for _ in range(5):
+        assert pixy.get_version().firmware_type == "general"
+    assert pixy.stats.checksum_retries == 0
+    assert len(device.requests) == 5
+
+
+def test_client_options_are_checked() -> None:
+    host, _ = LoopbackLink.pair()
+    for bad in (0, -1.0, True, "1"):
+        with pytest.raises(ParameterError, match="inter_byte_timeout"):
+            Pixy2(host, inter_byte_timeout=bad)  # type: ignore[arg-type]
+    with pytest.raises(ParameterError, match="frame_size"):
+        Pixy2(host, frame_size=(0, 0))
+
+
 # --------------------------------------------------------------------------- a real pseudo-terminal
 
 
@@ -388,3 +438,39 @@ def test_garbage_on_a_pty(pty_server: tuple[str, Pixy2Device, Pixy2Server]) -> N
             assert [_key(b) for b in pixy.get_blocks()] == [_key(b) for b in blocks]
         assert pixy.stats.checksum_retries <= 300 // 50  # at most one per corrupt copy sent
     assert device.stats.frames_served == 300
+
+
+def _fill(fd: int) -> int:
+    """Write to a pty end until it takes no more (the other side stopped reading); the bytes written."""
+    blocking = os.get_blocking(fd)
+    os.set_blocking(fd, False)
+    total = 0
+    try:
+        for size in (4096, 1):  # until not one more byte fits
+            try:
+                while True:
+                    total += os.write(fd, bytes(size))
+            except BlockingIOError:
+                pass
+        return total
+    finally:
+        os.set_blocking(fd, blocking)
+
+
+def test_a_peer_that_stops_reading_is_a_timeout_within_the_call_s_time() -> None:
+    # Issue 15, item 4: get_version(timeout=0.3) blocked 5.0 s in the write and
+    # raised pyserial's SerialTimeoutException.
+    master, slave = os.openpty()
+    try:
+        with Pixy2(SerialLink(os.ttyname(slave), 115200), timeout=0.3) as pixy:
+            _fill(pixy.link.serial.fd)  # type: ignore[attr-defined]
+            for call in (pixy.get_version, pixy.get_resolution, lambda: pixy.set_led(1, 2, 3)):
+                t0 = time.monotonic()
+                with pytest.raises(DeviceTimeout, match="not sent") as info:
+                    call()
+                assert time.monotonic() - t0 < 0.3 + 0.5
+                assert isinstance(info.value, TimeoutError)
+            assert pixy.stats.timeouts == 3
+    finally:
+        os.close(master)
+        os.close(slave)

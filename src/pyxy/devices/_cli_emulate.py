@@ -236,5 +236,7 @@ def _status(
     elif streamer is not None:
         text += f", {streamer.frames} frames sent, {streamer.blocks_cut} blocks cut by the baud rate"
         text += f", {streamer.commands} commands received"
+        if streamer.commands_rejected:
+            text += f" ({streamer.commands_rejected} rejected as malformed)"
     console.info(("" if interval else "done: ") + text)
     return requests

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -265,6 +265,8 @@ class Pixy2Device:
         self.stats.frames_served += 1
         limit = min(request.max_blocks, p2.MAX_BLOCKS_PER_REPLY)
         chosen = [b for b in self._blocks if _selected(b.signature, request.sigmap)][:limit]
+        # Pixy2 sends angle 0 for a plain block (a pipeline with orientation=True gives them one).
+        chosen = [replace(b, angle=0) if b.angle and b.signature <= p1.MAX_NORMAL_SIGNATURE else b for b in chosen]
         return p2.BlocksReply.from_blocks(chosen)  # type: ignore[no-any-return]
 
     def _get_features(self) -> p2.Reply:
@@ -371,14 +373,20 @@ class Pixy1Streamer:
         ``"uart"``, ``"i2c"`` or ``"spi"``: the byte order and the command encoding.
     baudrate:
         With ``fps``, limits a frame to the blocks the line carries in one
-        frame time (10 bits a byte), as Pixy 1 does; ``None`` for no limit.
+        frame time (10 bits a byte), as Pixy 1 does; ``None`` for no limit
+        but Pixy 1's own: at most 100 blocks a frame
+        (``pyxy.protocol.pixy1.MAX_FRAME_BLOCKS``, the firmware's ``MAX_BLOBS``).
 
     Attributes
     ----------
     servos, brightness, led:
         What the host's commands set last.
     frames, blocks_cut:
-        Frames sent, and blocks left out because the line was too slow.
+        Frames sent, and blocks left out (the line was too slow, or more than 100).
+    commands, commands_rejected:
+        Host commands applied, and command syncs rejected because the
+        command was not well formed (no checksum protects them; see
+        ``pyxy.protocol.pixy1.CommandDecoder``).
     """
 
     def __init__(self, link: Link, wire: p1.Link = "uart", *, baudrate: int | None = 19200, fps: int = PIXY1_FPS):
@@ -400,6 +408,9 @@ class Pixy1Streamer:
         so a receiver sees where it ends without waiting for the next one.
         """
         chosen = list(blocks)
+        if len(chosen) > p1.MAX_FRAME_BLOCKS:
+            self.blocks_cut += len(chosen) - p1.MAX_FRAME_BLOCKS
+            del chosen[p1.MAX_FRAME_BLOCKS :]
         data = p1.encode_frame(chosen, self.wire)
         if self.budget is not None:
             while chosen and len(data) + len(_IDLE) > self.budget:
@@ -425,3 +436,8 @@ class Pixy1Streamer:
                 self.led = (command.red, command.green, command.blue)
         self.commands += len(commands)
         return commands
+
+    @property
+    def commands_rejected(self) -> int:
+        """Command syncs the host line carried whose command was not well formed (skipped)."""
+        return self.decoder.stats.rejected

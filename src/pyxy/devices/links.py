@@ -4,11 +4,17 @@ A link moves bytes and nothing else: it never parses (the sans-IO codecs in
 :mod:`pyxy.protocol` do). Every link has the same small interface, the
 :class:`Link` protocol::
 
-    link.write(data)              send all of ``data``
+    link.write(data, timeout=None)
+        send all of ``data``; raise DeviceTimeout if the link cannot take
+        it within ``timeout`` seconds (None: the link's own limit; a link
+        that never blocks ignores it)
     link.read(n, timeout) -> bytes
         between 1 and n bytes as soon as some are there, or b"" when
         ``timeout`` seconds pass with nothing (None waits forever)
     link.close()
+
+The clients pass what is left of a call's deadline to both, so a peer that
+stops reading cannot hold a call past its timeout.
 
 Implementations:
 
@@ -43,9 +49,10 @@ from collections.abc import Sequence
 from types import ModuleType
 from typing import Any, Protocol, runtime_checkable
 
-from pyxy.errors import MissingExtraError, ParameterError
+from pyxy.errors import DeviceTimeout, MissingExtraError, ParameterError
 
 __all__ = [
+    "DEFAULT_WRITE_TIMEOUT",
     "EXTRAS",
     "PIXY_I2C_ADDRESS",
     "FdLink",
@@ -61,6 +68,8 @@ __all__ = [
 EXTRAS = {"serial": "serial", "spidev": "spi", "smbus2": "i2c"}
 #: Pixy's default I2C slave address (both Pixy 1 and Pixy2).
 PIXY_I2C_ADDRESS = 0x54
+#: Seconds a :class:`SerialLink` write may take when no timeout is given.
+DEFAULT_WRITE_TIMEOUT = 5.0
 
 
 def require(module: str) -> ModuleType:
@@ -83,8 +92,8 @@ def require(module: str) -> ModuleType:
 class Link(Protocol):
     """What the Pixy clients need from a byte pipe (see the module docstring)."""
 
-    def write(self, data: bytes) -> None:
-        """Send all of ``data``."""
+    def write(self, data: bytes, timeout: float | None = None) -> None:
+        """Send all of ``data``; :class:`~pyxy.errors.DeviceTimeout` if that takes longer than ``timeout``."""
 
     def read(self, n: int, timeout: float | None) -> bytes:
         """Between 1 and ``n`` bytes as soon as some arrive, or ``b""`` after ``timeout`` seconds."""
@@ -141,8 +150,8 @@ class LoopbackLink:
         a, b = _Pipe(), _Pipe()
         return cls(a, b), cls(b, a)
 
-    def write(self, data: bytes) -> None:
-        """Append ``data`` to what the peer reads."""
+    def write(self, data: bytes, timeout: float | None = None) -> None:
+        """Append ``data`` to what the peer reads (never blocks: ``timeout`` is unused)."""
         with self._out.cond:
             if not self._out.closed:
                 self._out.buf += data
@@ -187,8 +196,8 @@ class FdLink:
         self.bytes_dropped = 0
         os.set_blocking(fd, False)
 
-    def write(self, data: bytes) -> None:
-        """Write what the descriptor takes now; drop the rest."""
+    def write(self, data: bytes, timeout: float | None = None) -> None:
+        """Write what the descriptor takes now; drop the rest (never blocks: ``timeout`` is unused)."""
         view = memoryview(data)
         while view:
             try:
@@ -234,22 +243,48 @@ class SerialLink:
         if isinstance(port, str):
             serial = require("serial")
             try:
-                self._serial = serial.serial_for_url(port, baudrate=baudrate, timeout=0, write_timeout=5)
+                self._serial = serial.serial_for_url(
+                    port, baudrate=baudrate, timeout=0, write_timeout=DEFAULT_WRITE_TIMEOUT
+                )
             except serial.SerialException as exc:
                 raise OSError(f"cannot open serial port {port!r}: {exc}") from exc
         else:
             self._serial = port
         self._timeout: float | None = self._serial.timeout
+        self._write_timeout: float | None = getattr(self._serial, "write_timeout", None)
+        try:
+            self._write_timed_out: tuple[type[BaseException], ...] = (
+                importlib.import_module("serial").SerialTimeoutException,
+            )
+        except ImportError:  # a Serial-like object without pyserial: it raises what it raises
+            self._write_timed_out = ()
 
     @property
     def serial(self) -> Any:
         """The underlying ``serial.Serial`` object."""
         return self._serial
 
-    def write(self, data: bytes) -> None:
-        """Send all of ``data`` and wait until it has left the driver."""
-        self._serial.write(data)
-        self._serial.flush()
+    def write(self, data: bytes, timeout: float | None = None) -> None:
+        """Hand all of ``data`` to the driver within ``timeout`` seconds (None: 5 s).
+
+        Returns once the driver has taken every byte (they may still be on
+        their way out of the UART). When the other side stops reading (a
+        full buffer, flow control holding the line) that is bounded too:
+        :class:`~pyxy.errors.DeviceTimeout`, never pyserial's
+        ``SerialTimeoutException``. Some bytes may have gone out by then.
+        """
+        wait = DEFAULT_WRITE_TIMEOUT if timeout is None else max(0.0, timeout)
+        if wait != self._write_timeout:
+            self._serial.write_timeout = wait  # pyserial reconfigures the port on every set
+            self._write_timeout = wait
+        try:
+            written = self._serial.write(data)
+        except self._write_timed_out:
+            written = -1
+        if written is not None and written != len(data):  # 0 s is non-blocking in pyserial: a count comes back
+            raise DeviceTimeout(
+                f"serial port: {len(data)} bytes not taken within {wait:g} s (is the other side reading?)"
+            )
 
     def read(self, n: int, timeout: float | None) -> bytes:
         """Up to ``n`` bytes: what is waiting, else the first ones to arrive within ``timeout``."""
@@ -325,8 +360,12 @@ class SpiLink:
             out += bytes(self._spi.xfer2(list(data[start : start + self._chunk])))
         return bytes(out)
 
-    def write(self, data: bytes) -> None:
-        """Clock ``data`` out; what the device shifted back meanwhile is kept for :meth:`read`."""
+    def write(self, data: bytes, timeout: float | None = None) -> None:
+        """Clock ``data`` out; what the device shifted back meanwhile is kept for :meth:`read`.
+
+        The master drives the clock, so this never waits for the device
+        (``timeout`` is unused).
+        """
         self._received += self._transfer(data)
 
     def read(self, n: int, timeout: float | None) -> bytes:
@@ -391,8 +430,8 @@ class I2cLink:
         self._chunk = chunk
         self._poll = poll_interval
 
-    def write(self, data: bytes) -> None:
-        """One write transaction with ``data``."""
+    def write(self, data: bytes, timeout: float | None = None) -> None:
+        """One write transaction with ``data`` (the bus driver bounds it: ``timeout`` is unused)."""
         self._bus.i2c_rdwr(self._msg.write(self.address, bytes(data)))
 
     def read(self, n: int, timeout: float | None) -> bytes:

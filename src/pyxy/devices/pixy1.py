@@ -5,6 +5,7 @@ Data flow::
     link.read --pixy1.Decoder(wire).feed--> frames --> a queue (oldest dropped past max_pending)
         --> Pixy1Reader.read_frame() / iteration: the next frame, or DeviceTimeout
     set_servos / set_brightness / set_led --pixy1.encode_command(wire)--> link.write
+        (within the reader's timeout: DeviceTimeout if the link does not take it)
 
 Pixy 1 streams a frame every 20 ms without being asked; an empty frame sends
 nothing, so "no frame within the timeout" can also mean "nothing in view".
@@ -122,15 +123,26 @@ class Pixy1Reader:
 
     def set_servos(self, pan: int, tilt: int) -> None:
         """Move the pan and tilt servos, 0..1000 each."""
-        self.link.write(p1.encode_command(p1.SetServos(pan, tilt), self.wire))
+        self._send(p1.SetServos(pan, tilt))
 
     def set_brightness(self, brightness: int) -> None:
         """Set the camera's brightness (exposure), 0..255."""
-        self.link.write(p1.encode_command(p1.SetBrightness(brightness), self.wire))
+        self._send(p1.SetBrightness(brightness))
 
     def set_led(self, red: int, green: int, blue: int) -> None:
         """Set the RGB LED's colour, 0..255 per channel."""
-        self.link.write(p1.encode_command(p1.SetLED(red, green, blue), self.wire))
+        self._send(p1.SetLED(red, green, blue))
+
+    def _send(self, command: p1.Command) -> None:
+        # Pixy 1 answers nothing, so a command is done once the link took it,
+        # which may take at most the reader's timeout (DeviceTimeout otherwise).
+        data = p1.encode_command(command, self.wire)
+        try:
+            self.link.write(data, self.timeout)
+        except DeviceTimeout as exc:
+            raise DeviceTimeout(
+                f"Pixy 1: {type(command).__name__} not sent within {self.timeout:g} s ({exc})"
+            ) from None
 
     def close(self) -> None:
         """Close the link."""

@@ -2,8 +2,10 @@
 
 Data flow (one call)::
 
-    Pixy2.get_blocks(...) -> GetBlocks packet --pixy2.encode--> link.write
+    Pixy2.get_blocks(...) -> GetBlocks packet --pixy2.encode--> link.write (bounded by the deadline)
     link.read (until the deadline) --pixy2.Parser.feed--> packets
+        no byte for inter_byte_timeout -> Parser.flush(): a header still waiting for its
+           while the parser holds some     payload was noise; the search resumes after its sync
         the expected reply          -> returned (blocks, a version, a result, ...)
         ERROR "program changing"    -> the request is sent again (every call, line calls too)
         changeProg RESULT 0         -> asked again until the result is positive: the
@@ -11,15 +13,37 @@ Data flow (one call)::
         ERROR "busy" (getBlocks,    -> asked again after a short pause, until new data
               getFeatures)             or the deadline
         other ERROR codes           -> DeviceError(code=ErrorCode...)
-        a reply whose checksum      -> the request is sent once more; a second failure
-          failed (Parser.stats)        raises DeviceError(code=None)
+        a header of the reply's     -> once the line is quiet (inter_byte_timeout) with no
+          type (or ERROR) whose        good reply, the request is sent once more; a second
+          checksum failed              such failure raises DeviceError(code=None)
+        other checksum failures     -> noise that looked like a header: skipped
         replies of other types      -> stale (a late answer to an earlier call): skipped
         nothing by the deadline     -> DeviceTimeout (a PyxyError and a TimeoutError)
+        a write not taken in time   -> DeviceTimeout (the other side stopped reading)
 
-Each call has ``timeout`` seconds in all, retries included. Each call starts
-with a fresh parser, and on links that can say "nothing there" (serial, in
-memory) with what is already waiting drained, so a reply that came after an
-earlier timeout is never taken for this call's.
+Each call has ``timeout`` seconds in all, writes and retries included. Each
+call starts with a fresh parser, and on links that can say "nothing there"
+(serial, in memory) with what is already waiting drained, so a reply that
+came after an earlier timeout is never taken for this call's.
+
+Why a failed checksum is not a reason to send the request again at once:
+noise before the reply can look like a header (``af c1 0f 10``: a version
+reply, 16 bytes), take the first 16 bytes of the real reply as its payload
+and fail its checksum. The parser then searches on from the byte after that
+false sync and finds the real reply; resending at once would have drained
+it. So the client waits until the line goes quiet, and resends only if what
+failed could have been its reply (its type or ERROR, a length that type
+allows) and no good reply followed.
+
+DeviceError or DeviceTimeout on a link that carries only garbage: the call
+ends in DeviceTimeout. No reply came, and a TimeoutError is what a caller
+retrying on a flaky link catches. DeviceError(code=None, "checksum failed
+twice") is kept for the case it names: twice, a packet that could only be
+this call's reply (the expected type or ERROR, a length that type allows, a
+complete payload) arrived damaged and the line then went quiet. Random
+bytes make such a packet about once in 10**9 bytes, so a garbage link does
+not produce it (issue 15 saw it on one call in 10: every failed checksum,
+noise included, counted).
 """
 
 from __future__ import annotations
@@ -34,12 +58,16 @@ from pyxy.devices.links import PIXY_I2C_ADDRESS, I2cLink, Link, SerialLink, SpiL
 from pyxy.errors import DeviceError, DeviceTimeout, ParameterError
 from pyxy.protocol import pixy2 as p2
 
-__all__ = ["Pixy2", "Pixy2Stats"]
+__all__ = ["INTER_BYTE_TIMEOUT", "Pixy2", "Pixy2Stats"]
 
 _R = TypeVar("_R", bound=p2.Reply)
 
 #: Pause before asking again after "busy" or "program changing" (the Arduino library waits 500 us to 1 ms).
 _RETRY_PAUSE = 0.0005
+#: Seconds without a byte after which a header still waiting for its payload is taken for noise.
+#: A Pixy2 sends a reply in one go (its UART, SPI and I2C transmit from a buffer); a USB-serial
+#: adapter may hold bytes for its latency timer (16 ms on FTDI chips), so this leaves room for that.
+INTER_BYTE_TIMEOUT = 0.05
 _DRAIN_READS = 8  # at most this many non-blocking reads to empty a link before a request
 
 
@@ -56,7 +84,11 @@ class Pixy2Stats:
     prog_changing:
         "Program changing" answers retried.
     checksum_retries:
-        Requests sent again because a reply's checksum failed.
+        Requests sent again because their reply arrived with a failed
+        checksum (and no good reply followed before the line went quiet).
+    flushes:
+        Times the line went quiet while a header waited for its payload,
+        and the parser searched past it (noise that looked like a header).
     stale_replies:
         Replies of another type skipped (late answers to earlier calls).
     timeouts:
@@ -67,6 +99,7 @@ class Pixy2Stats:
     busy: int = 0
     prog_changing: int = 0
     checksum_retries: int = 0
+    flushes: int = 0
     stale_replies: int = 0
     timeouts: int = 0
 
@@ -97,6 +130,14 @@ class Pixy2:
         return bytes, so their openers turn it off.
     read_size:
         Bytes asked of ``link.read`` at a time.
+    inter_byte_timeout:
+        Seconds without a byte after which a header still waiting for its
+        payload is taken for noise and searched past (default 0.05,
+        :data:`INTER_BYTE_TIMEOUT`); also how long the line must be quiet
+        before a request whose reply failed its checksum is sent again.
+    frame_size:
+        ``(width, height)`` getBlocks' blocks must lie in (default Pixy2's
+        316x208); see :func:`pyxy.protocol.pixy2.block_fields_ok`.
 
     Examples
     --------
@@ -116,11 +157,22 @@ class Pixy2:
         checksum: bool = True,
         drain: bool = True,
         read_size: int = 4096,
+        inter_byte_timeout: float = INTER_BYTE_TIMEOUT,
+        frame_size: tuple[int, int] = p2.FRAME_SIZE,
     ) -> None:
         if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) or not timeout > 0:
             raise ParameterError(f"timeout must be a number of seconds > 0, got {timeout!r}")
         if isinstance(read_size, bool) or not isinstance(read_size, int) or read_size < 1:
             raise ParameterError(f"read_size must be an int >= 1, got {read_size!r}")
+        if (
+            isinstance(inter_byte_timeout, bool)
+            or not isinstance(inter_byte_timeout, (int, float))
+            or not inter_byte_timeout > 0
+        ):
+            raise ParameterError(f"inter_byte_timeout must be a number of seconds > 0, got {inter_byte_timeout!r}")
+        p2.Parser(frame_size=frame_size)  # raises ParameterError for a frame_size that is no (width, height)
+        self._frame_size = frame_size
+        self.inter_byte_timeout = float(inter_byte_timeout)
         self.link = link
         self.timeout = float(timeout)
         self._checksum = bool(checksum)
@@ -309,7 +361,7 @@ class Pixy2:
         checksum_retries_left = 1
         what = type(request).__name__
         while True:
-            self._send(wire)
+            self._send(wire, deadline, what)
             reply = self._receive(expected, deadline, what)
             if reply is _CHECKSUM_FAILED:
                 if checksum_retries_left:
@@ -337,28 +389,50 @@ class Pixy2:
         if remaining > 0:
             time.sleep(min(_RETRY_PAUSE, remaining))
 
-    def _send(self, wire: bytes) -> None:
+    def _send(self, wire: bytes, deadline: float, what: str) -> None:
         if self._drain:
             for _ in range(_DRAIN_READS):
                 if not self.link.read(self._read_size, 0.0):
                     break
-        self.link.write(wire)
+        remaining = deadline - time.monotonic()
+        try:
+            if remaining <= 0:
+                raise DeviceTimeout("no time left to send")
+            self.link.write(wire, remaining)
+        except DeviceTimeout as exc:
+            self.stats.timeouts += 1
+            raise DeviceTimeout(f"Pixy2 {what}: the request was not sent within {self.timeout:g} s ({exc})") from None
         self.stats.requests += 1
 
     def _receive(self, expected: type[p2.Reply], deadline: float, what: str) -> Any:
-        parser = p2.Parser()
+        # Read until the reply, an ERROR, or the deadline. While the parser
+        # holds bytes (a header waiting for its payload) or a packet that
+        # could have been the reply failed its checksum, reads wait at most
+        # inter_byte_timeout: a quiet line then means the header was noise
+        # (flush and search on) or the reply was damaged (send again).
+        parser = p2.Parser(frame_size=self._frame_size)
+        could_be_reply = {int(expected.TYPE), int(p2.PacketType.PIXY_TYPE_RESPONSE_ERROR)}
+        damaged = False
         while True:
             remaining = deadline - time.monotonic()
             if remaining <= 0:
                 self.stats.timeouts += 1
                 raise DeviceTimeout(f"Pixy2 {what}: no reply within {self.timeout:g} s")
-            data = self.link.read(self._read_size, remaining)
-            if not data:
+            waiting = bool(parser.buffered) or damaged
+            wait = min(remaining, self.inter_byte_timeout) if waiting else remaining
+            data = self.link.read(self._read_size, wait)
+            if data:
+                packets = parser.feed(data)
+            elif waiting and wait < remaining:  # quiet for inter_byte_timeout
+                if parser.buffered:
+                    self.stats.flushes += 1
+                packets = parser.flush()
+                if damaged and not any(isinstance(p, (expected, p2.ErrorReply)) for p in packets):
+                    return _CHECKSUM_FAILED
+            else:
                 continue
-            packets = parser.feed(data)
             for packet in packets:
                 if isinstance(packet, (expected, p2.ErrorReply)):
                     return packet
                 self.stats.stale_replies += 1
-            if parser.stats.checksum_errors:
-                return _CHECKSUM_FAILED
+            damaged = damaged or bool(parser.damaged_types & could_be_reply)
