@@ -8,6 +8,11 @@ Data flow::
               (mode set at creation, flushed, fsynced)
           --os.replace--> target --> folder fsynced
 
+    AtomicTemporary(path, suffix): the same steps for a writer that needs a
+    file name (``cv2.VideoWriter``): .TARGET.XXXXXXXX.tmpSUFFIX is created,
+    locked and given its mode here, the writer fills it by name, and
+    ``commit()`` fsyncs and renames it (``discard()`` removes it)
+
 What holds:
 
 - At the target there is always either the old file or the new one, whole,
@@ -45,10 +50,12 @@ try:
 except ImportError:  # pragma: no cover - not POSIX
     fcntl = None  # type: ignore[assignment]
 
-__all__ = ["write_atomic"]
+__all__ = ["AtomicTemporary", "write_atomic"]
 
 # mkstemp's alphabet: temporaries of earlier pyxy versions (made by mkstemp) match too.
 _RANDOM = re.compile(r"[a-z0-9_]{8}")
+_SUFFIX = re.compile(r"(\.[A-Za-z0-9]{1,10})?")
+_TMP_END = re.compile(r"\.tmp(\.[A-Za-z0-9]{1,10})?")
 _NOFOLLOW = getattr(os, "O_NOFOLLOW", 0)
 _CLOEXEC = getattr(os, "O_CLOEXEC", 0)
 _NONBLOCK = getattr(os, "O_NONBLOCK", 0)
@@ -64,11 +71,11 @@ def _resolve(target: str) -> str:
 
 def _is_temporary_of(entry: str, name: str) -> bool:
     prefix = f".{name}."
+    # ".tmp", then perhaps an extension (AtomicTemporary's suffix, for writers that choose a format by name)
     return (
-        len(entry) == len(prefix) + 12
-        and entry.startswith(prefix)
-        and entry.endswith(".tmp")
-        and _RANDOM.fullmatch(entry[len(prefix) : -4]) is not None
+        entry.startswith(prefix)
+        and _RANDOM.fullmatch(entry[len(prefix) : len(prefix) + 8]) is not None
+        and _TMP_END.fullmatch(entry[len(prefix) + 8 :]) is not None
     )
 
 
@@ -110,11 +117,11 @@ def _remove_stale(folder: str, name: str) -> None:
             os.close(fd)
 
 
-def _create_temporary(folder: str, name: str, mode: int) -> tuple[int, str]:
-    """Create, open and lock a new temporary for ``name`` in ``folder``."""
+def _create_temporary(folder: str, name: str, mode: int, suffix: str = "") -> tuple[int, str]:
+    """Create, open and lock a new temporary for ``name`` in ``folder`` (its name ends ``.tmp`` + ``suffix``)."""
     flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | _NOFOLLOW | _CLOEXEC | getattr(os, "O_BINARY", 0)
     for _ in range(100):
-        tmp = os.path.join(folder, f".{name}.{secrets.token_hex(4)}.tmp")
+        tmp = os.path.join(folder, f".{name}.{secrets.token_hex(4)}.tmp{suffix}")
         try:
             fd = os.open(tmp, flags, mode)
         except FileExistsError:  # pragma: no cover - 2**32 names
@@ -182,3 +189,77 @@ def write_atomic(path: str | os.PathLike[str], data: bytes) -> None:
             os.unlink(tmp)
         raise
     _fsync_folder(folder)
+
+
+class AtomicTemporary:
+    """A temporary file beside ``path`` for a writer that needs a file name, renamed onto ``path`` by :meth:`commit`.
+
+    For writers that open the file themselves (``cv2.VideoWriter``): the
+    temporary is created here, with the permissions :func:`write_atomic`
+    gives (the old file's, or ``0666 & ~umask`` applied by the kernel; the
+    process umask is never changed), and locked until it is renamed, so
+    the next save of the same target removes it if this process is killed.
+    Symlinks at ``path`` are followed as :func:`write_atomic` follows them.
+
+    Parameters
+    ----------
+    path:
+        The file to replace or create.
+    suffix:
+        End of the temporary's name after ``.tmp``: an extension such as
+        ``".avi"`` (a dot and 1 to 10 letters or digits), which writers that
+        choose a format by name need, or ``""``.
+
+    Raises
+    ------
+    OSError
+        The folder cannot be written, or ``path``'s symlinks loop.
+    ValueError
+        ``suffix`` is not ``""`` or an extension.
+    """
+
+    def __init__(self, path: str | os.PathLike[str], suffix: str = "") -> None:
+        self._target = _resolve(os.fspath(path))
+        self._folder, name = os.path.split(self._target)
+        if not isinstance(suffix, str) or _SUFFIX.fullmatch(suffix) is None:
+            raise ValueError(f"suffix must be '' or an extension such as '.avi', got {suffix!r}")
+        _remove_stale(self._folder, name)
+        try:
+            mode: int | None = stat.S_IMODE(os.stat(self._target).st_mode)
+        except FileNotFoundError:
+            mode = None
+        self._fd: int | None
+        self._fd, self.path = _create_temporary(self._folder, name, 0o666 if mode is None else 0o600, suffix)
+        self._mode = mode
+        if mode is not None and hasattr(os, "fchmod"):
+            os.fchmod(self._fd, mode)
+
+    def commit(self) -> None:
+        """Flush the temporary to disk and rename it onto the target (call once the writer has closed it)."""
+        if self._fd is None:
+            raise ValueError("this temporary was already committed or discarded")
+        fd, self._fd = self._fd, None
+        try:
+            os.fsync(fd)  # the writer's data: fsync applies to the file, whichever descriptor wrote it
+            if fcntl is not None:
+                os.replace(self.path, self._target)  # still locked
+        except BaseException:
+            os.close(fd)
+            with contextlib.suppress(OSError):
+                os.unlink(self.path)
+            raise
+        os.close(fd)
+        if fcntl is None:  # pragma: no cover - Windows renames closed files only
+            if self._mode is not None:
+                os.chmod(self.path, self._mode)
+            os.replace(self.path, self._target)
+        _fsync_folder(self._folder)
+
+    def discard(self) -> None:
+        """Remove the temporary; the target is left as it was (nothing if already committed)."""
+        if self._fd is None:
+            return
+        fd, self._fd = self._fd, None
+        with contextlib.suppress(OSError):
+            os.unlink(self.path)
+        os.close(fd)

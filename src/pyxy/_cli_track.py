@@ -35,7 +35,6 @@ import itertools
 import os
 import statistics
 import sys
-import tempfile
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -44,6 +43,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
+from pyxy._atomic import AtomicTemporary
 from pyxy.cli import (
     PIXY_FRAME_BUDGET_US,
     Console,
@@ -216,15 +216,25 @@ def _open_source(text: str, limit: int | None) -> _Source:
 
 
 class _VideoOut:
-    """A cv2.VideoWriter into a temporary file beside ``path``, renamed onto it by :meth:`commit`."""
+    """A cv2.VideoWriter into a temporary file beside ``path``, renamed onto it by :meth:`commit`.
+
+    The temporary is a :class:`pyxy._atomic.AtomicTemporary`: created with the
+    permissions a new file gets (or those of the file it replaces) without
+    touching the process umask, and locked until it is renamed.
+    """
 
     def __init__(self, path: str, fps: float, size: tuple[int, int]) -> None:
         import cv2
 
         ext = os.path.splitext(path)[1].lower()
-        folder = os.path.dirname(os.path.abspath(path))
-        fd, self.tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=ext, dir=folder)
-        os.close(fd)
+        try:
+            self._temporary = AtomicTemporary(path, suffix=os.path.splitext(path)[1])
+        except OSError as exc:
+            folder = os.path.dirname(os.path.abspath(path))
+            raise UsageError(
+                "--out", f"cannot write in {folder!r}: {exc.strerror or exc}", "check the folder's permissions"
+            ) from None
+        self.tmp = self._temporary.path
         self.path = path
         fourcc = cv2.VideoWriter.fourcc(*VIDEO_CODECS[ext])
         with _quiet_opencv():
@@ -240,21 +250,11 @@ class _VideoOut:
 
     def commit(self) -> None:
         self.writer.release()
-        try:  # the permissions of the file it replaces, or the usual ones for a new file
-            mode = os.stat(self.path).st_mode & 0o7777
-        except FileNotFoundError:
-            umask = os.umask(0)
-            os.umask(umask)
-            mode = 0o666 & ~umask
-        os.chmod(self.tmp, mode)
-        os.replace(self.tmp, self.path)
+        self._temporary.commit()
 
     def discard(self) -> None:
         self.writer.release()
-        try:
-            os.unlink(self.tmp)
-        except OSError:
-            pass
+        self._temporary.discard()
 
 
 def _check_out(path: str, kind: str) -> None:

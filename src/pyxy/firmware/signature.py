@@ -76,6 +76,7 @@ SIGNATURE_STRUCT_SIZE = 32
 
 _STRUCT = struct.Struct("<6i2I")
 _INT32 = (-(2**31), 2**31 - 1)
+_FLOAT32_MAX = float(np.finfo(np.float32).max)
 _UINT32 = (0, 2**32 - 1)
 
 
@@ -179,7 +180,19 @@ class FirmwareSignature:
 def _float32(value: Any, name: str, low: float, high: float) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise ParameterTypeError(f"{name} must be a number, got {describe(value)}")
-    stored = float(np.float32(value))
+    # Checked before the cast: a value beyond float32 would overflow to inf with numpy's RuntimeWarning.
+    try:
+        wide = float(value)
+    except OverflowError:  # an int past float64
+        wide = math.inf
+    if not (math.isfinite(wide) and abs(wide) <= _FLOAT32_MAX):
+        shown = (
+            f"{wide:g}"
+            if not math.isinf(wide) or isinstance(value, (float, np.floating))
+            else "an integer too large for a float"
+        )
+        raise ParameterError(f"{name} must be a finite number in [{low:g}, {high:g}], got {shown}")
+    stored = float(np.float32(wide))
     if not (math.isfinite(stored) and low <= stored <= high):
         raise ParameterError(f"{name} must be a finite number in [{low:g}, {high:g}], got {value!r}")
     return stored
