@@ -38,6 +38,13 @@ extern "C" {
 #endif
 
 #define PYXY_VERSION "0.1.0"
+/*
+ * The layout of the structs below (pyxy_config, pyxy_blob, pyxy_block,
+ * pyxy_tables, pyxy_state's shape). Changed whenever one of them changes,
+ * so a program or binding built against one header refuses a library built
+ * from another (pyxy_check_build, PYXY_CHECK_BUILD).
+ */
+#define PYXY_ABI_VERSION 1u
 
 /* What a function did. Errors are negative; PYXY_OK and PYXY_DROPPED are success. */
 typedef enum pyxy_result {
@@ -51,7 +58,8 @@ typedef enum pyxy_result {
     PYXY_E_BLOBS = -6,      /* more than PYXY_MAX_OPEN blobs open; the frame is abandoned */
     PYXY_E_STATE = -7,      /* called out of order: push_row or end without begin */
     PYXY_E_BUFFER = -8,     /* an encoder's output buffer is too small */
-    PYXY_E_BLOCK = -9       /* a block the wire format cannot carry (signature 0, angle on a normal block) */
+    PYXY_E_BLOCK = -9,      /* a block the wire format cannot carry (signature 0, angle on a normal block) */
+    PYXY_E_BUILD = -10      /* pyxy_check_build: the caller was built from another header or other PYXY_* limits */
 } pyxy_result;
 
 /* Channel order of the pixels in memory. */
@@ -163,6 +171,12 @@ typedef enum pyxy_blob_field {
     PYXY_FIELD_AREA, PYXY_FIELD_FIRST, PYXY_FIELD_LEFT, PYXY_FIELD_TOP, PYXY_FIELD_RIGHT, PYXY_FIELD_BOTTOM,
     PYXY_FIELD_SIGNATURE, PYXY_FIELD_ANGLE, PYXY_BLOB_FIELDS
 } pyxy_blob_field;
+
+/* The fields of pyxy_config in declaration order, for pyxy_config_offset. */
+typedef enum pyxy_config_field {
+    PYXY_CONFIG_TABLES = 0, PYXY_CONFIG_MIN_AREA, PYXY_CONFIG_MIN_RUN, PYXY_CONFIG_FRAME_WIDTH, PYXY_CONFIG_X0,
+    PYXY_CONFIG_X1, PYXY_CONFIG_Y0, PYXY_CONFIG_CHANNELS, PYXY_CONFIG_FIELDS
+} pyxy_config_field;
 
 /* What to find, and where. pyxy_config_default fills in Pixy's defaults. */
 typedef struct pyxy_config {
@@ -279,13 +293,31 @@ pyxy_result pyxy_pixy1_encode_frame(const pyxy_block *blocks, size_t n, pyxy_lin
 pyxy_result pyxy_pixy2_encode_blocks(const pyxy_block *blocks, size_t n, uint8_t sigmap, uint8_t max_blocks,
                                      uint8_t *buf, size_t capacity, size_t *length);
 
+/* ------------------------------------------------------------------ build */
+
+/*
+ * Whether the caller was built from the same header, with the same limits,
+ * as this library: PYXY_OK, or PYXY_E_BUILD when the ABI version, the size
+ * of pyxy_state (which PYXY_MAX_WIDTH, PYXY_MAX_RUNS, PYXY_MAX_OPEN and
+ * PYXY_INDEX_T set), the size of pyxy_blob (PYXY_MOMENTS) or PYXY_MAX_WIDTH
+ * differ. A program linked with a library built with other limits would
+ * otherwise overrun its pyxy_state; call PYXY_CHECK_BUILD() once at start-up.
+ */
+pyxy_result pyxy_check_build(unsigned abi_version, size_t sizeof_state, size_t sizeof_blob, unsigned max_width);
+#define PYXY_CHECK_BUILD() pyxy_check_build(PYXY_ABI_VERSION, sizeof(pyxy_state), sizeof(pyxy_blob), PYXY_MAX_WIDTH)
+/* PYXY_ABI_VERSION of the header this library was built from. */
+unsigned pyxy_abi_version(void);
+
 /* sizeof the structs, for bindings that check their layout. */
 size_t pyxy_sizeof_state(void);
 size_t pyxy_sizeof_blob(void);
 size_t pyxy_sizeof_block(void);
 size_t pyxy_sizeof_tables(void);
+size_t pyxy_sizeof_config(void);
 /* offsetof(pyxy_blob, field); (size_t)-1 for a field this build leaves out (the sums without moments) or no field. */
 size_t pyxy_blob_offset(unsigned field);
+/* offsetof(pyxy_config, field) (a pyxy_config_field); (size_t)-1 for no such field. */
+size_t pyxy_config_offset(unsigned field);
 /* The limits this library was built with. */
 unsigned pyxy_max_width(void);
 unsigned pyxy_max_runs(void);

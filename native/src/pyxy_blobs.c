@@ -467,9 +467,52 @@ pyxy_result pyxy_find_blobs(pyxy_state *state, const pyxy_config *config, const 
     return pyxy_end(state, count);
 }
 
+pyxy_result pyxy_check_build(unsigned abi_version, size_t sizeof_state, size_t sizeof_blob, unsigned max_width)
+{
+    if (abi_version != PYXY_ABI_VERSION || sizeof_state != sizeof(pyxy_state) || sizeof_blob != sizeof(pyxy_blob) ||
+        max_width != PYXY_MAX_WIDTH) {
+        return PYXY_E_BUILD;
+    }
+    return PYXY_OK;
+}
+
+unsigned pyxy_abi_version(void)
+{
+    return PYXY_ABI_VERSION;
+}
+
 size_t pyxy_sizeof_state(void)
 {
     return sizeof(pyxy_state);
+}
+
+size_t pyxy_sizeof_config(void)
+{
+    return sizeof(pyxy_config);
+}
+
+size_t pyxy_config_offset(unsigned field)
+{
+    switch (field) {
+    case PYXY_CONFIG_TABLES:
+        return offsetof(pyxy_config, tables);
+    case PYXY_CONFIG_MIN_AREA:
+        return offsetof(pyxy_config, min_area);
+    case PYXY_CONFIG_MIN_RUN:
+        return offsetof(pyxy_config, min_run);
+    case PYXY_CONFIG_FRAME_WIDTH:
+        return offsetof(pyxy_config, frame_width);
+    case PYXY_CONFIG_X0:
+        return offsetof(pyxy_config, x0);
+    case PYXY_CONFIG_X1:
+        return offsetof(pyxy_config, x1);
+    case PYXY_CONFIG_Y0:
+        return offsetof(pyxy_config, y0);
+    case PYXY_CONFIG_CHANNELS:
+        return offsetof(pyxy_config, channels);
+    default:
+        return (size_t)-1;
+    }
 }
 
 size_t pyxy_sizeof_blob(void)

@@ -12,6 +12,7 @@
  *
  * Prints one line per failed check and ends with "N passed, N failed".
  */
+#include <stddef.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -560,6 +561,37 @@ static void test_sizes(void)
     CHECK(!PYXY_MOMENTS || sizeof(pyxy_blob) == 64, "blob size with moments");
     CHECK(pyxy_max_width() == PYXY_MAX_WIDTH && pyxy_max_runs() == PYXY_MAX_RUNS && pyxy_max_open() == PYXY_MAX_OPEN,
           "limits");
+    CHECK(pyxy_sizeof_config() == sizeof(pyxy_config), "config size");
+    CHECK(pyxy_config_offset(PYXY_CONFIG_TABLES) == offsetof(pyxy_config, tables) &&
+              pyxy_config_offset(PYXY_CONFIG_MIN_AREA) == offsetof(pyxy_config, min_area) &&
+              pyxy_config_offset(PYXY_CONFIG_MIN_RUN) == offsetof(pyxy_config, min_run) &&
+              pyxy_config_offset(PYXY_CONFIG_FRAME_WIDTH) == offsetof(pyxy_config, frame_width) &&
+              pyxy_config_offset(PYXY_CONFIG_X0) == offsetof(pyxy_config, x0) &&
+              pyxy_config_offset(PYXY_CONFIG_X1) == offsetof(pyxy_config, x1) &&
+              pyxy_config_offset(PYXY_CONFIG_Y0) == offsetof(pyxy_config, y0) &&
+              pyxy_config_offset(PYXY_CONFIG_CHANNELS) == offsetof(pyxy_config, channels),
+          "config offsets");
+    CHECK(pyxy_config_offset(PYXY_CONFIG_FIELDS) == (size_t)-1, "no config field 8");
+}
+
+/* A program built from this header with these limits passes; one built with others (issue: a 320-wide header's
+ * 50,640-byte state against a library's larger one) gets PYXY_E_BUILD instead of overrunning its state. */
+static void test_check_build(void)
+{
+    CHECK(pyxy_abi_version() == PYXY_ABI_VERSION, "ABI version");
+    CHECK(PYXY_CHECK_BUILD() == PYXY_OK, "the same build");
+    CHECK(pyxy_check_build(PYXY_ABI_VERSION + 1u, sizeof(pyxy_state), sizeof(pyxy_blob), PYXY_MAX_WIDTH) ==
+              PYXY_E_BUILD,
+          "another ABI version");
+    CHECK(pyxy_check_build(PYXY_ABI_VERSION, sizeof(pyxy_state) - 1u, sizeof(pyxy_blob), PYXY_MAX_WIDTH) ==
+              PYXY_E_BUILD,
+          "another state size");
+    CHECK(pyxy_check_build(PYXY_ABI_VERSION, sizeof(pyxy_state), sizeof(pyxy_blob) + 8u, PYXY_MAX_WIDTH) ==
+              PYXY_E_BUILD,
+          "another blob size");
+    CHECK(pyxy_check_build(PYXY_ABI_VERSION, sizeof(pyxy_state), sizeof(pyxy_blob), PYXY_MAX_WIDTH + 1u) ==
+              PYXY_E_BUILD,
+          "another width");
 }
 
 int main(void)
@@ -576,6 +608,7 @@ int main(void)
     test_select_table();
     test_wire_captures();
     test_sizes();
+    test_check_build();
     printf("%u passed, %u failed\n", passed, failed);
     return failed == 0 ? 0 : 1;
 }

@@ -4,6 +4,15 @@ Everything a kernel receives passes through here first, so nothing that
 could make a kernel read out of bounds gets that far. Each check raises a
 :class:`~pyxy.errors.PyxyError` subclass whose message names the argument,
 what was expected and what came.
+
+Every integer the public API takes has an upper bound that its kernels can
+hold (:func:`check_int`'s ``maximum``, :data:`MAX_INT` unless a tighter
+one is given): :data:`MAX_SIDE` for frame sides, coordinates, run lengths
+and distances, which blob records and the C kernel's ``pyxy_config`` keep
+in 16 bits; :data:`MAX_INT` for counts and areas. A larger value would
+otherwise be accepted and then overflow a kernel's argument on some frames
+only (``min_run=2**63``: a bare ``OverflowError`` from numba, 0 blocks from
+the C kernel, whose field is 16 bits).
 """
 
 from __future__ import annotations
@@ -13,6 +22,11 @@ from typing import Any, Literal, cast
 import numpy as np
 
 from pyxy.errors import FrameError, FrameTypeError, ParameterError, ParameterTypeError
+
+#: Largest side, length or distance in pixels: blob coordinates are 16-bit.
+MAX_SIDE = 0xFFFF
+#: Largest count or area: what an int32 holds, so every kernel (numba int64, C uint32 and size_t) holds it too.
+MAX_INT = 2**31 - 1
 
 
 def describe(value: Any) -> str:
@@ -34,6 +48,11 @@ def check_frame(frame: Any, name: str = "frame") -> np.ndarray:
     """
     if not isinstance(frame, np.ndarray):
         raise FrameTypeError(f"{name} must be a numpy array of shape (H, W, 3) and dtype uint8, got {describe(frame)}")
+    if isinstance(frame, np.ma.MaskedArray):
+        raise FrameTypeError(
+            f"{name} must be a plain numpy array, got a masked array: pyxy would ignore its mask; "
+            f"pass {name}.filled(0) to blank the masked pixels, or {name}.data to use them"
+        )
     if frame.dtype != np.uint8:
         raise FrameTypeError(
             f"{name} must have dtype uint8 (8-bit colour levels), got dtype {frame.dtype}; "
@@ -55,15 +74,18 @@ def check_channels(channels: Any) -> Literal["rgb", "bgr"]:
     return cast(Literal["rgb", "bgr"], channels)
 
 
-def check_int(value: Any, name: str, *, minimum: int, maximum: int | None = None, allow_none: bool = False) -> Any:
-    """Return ``value`` as an ``int`` in ``minimum..maximum`` (bools are refused)."""
+def check_int(value: Any, name: str, *, minimum: int, maximum: int = MAX_INT, allow_none: bool = False) -> Any:
+    """Return ``value`` as an ``int`` in ``minimum..maximum`` (bools are refused).
+
+    ``maximum`` defaults to :data:`MAX_INT`: no integer of the public API
+    is unbounded. ``allow_none`` passes ``None`` through.
+    """
     if value is None and allow_none:
         return None
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
         kind = "an integer or None" if allow_none else "an integer"
         raise ParameterTypeError(f"{name} must be {kind}, got {describe(value)}")
     value = int(value)
-    if value < minimum or (maximum is not None and value > maximum):
-        bound = f">= {minimum}" if maximum is None else f"in {minimum}..{maximum}"
-        raise ParameterError(f"{name} must be {bound}, got {value}")
+    if not minimum <= value <= maximum:
+        raise ParameterError(f"{name} must be in {minimum}..{maximum}, got {value}")
     return value

@@ -52,6 +52,8 @@ import numpy as np
 
 from pyxy._kernels import colorcodes as _kc
 from pyxy._kernels.blobs import RAW_BLOB_DTYPE
+from pyxy._validate import MAX_SIDE, check_int
+from pyxy.errors import ParameterError
 
 __all__ = ["COLOR_CODE_MODES", "MAX_MEMBERS", "ColorCodeMode", "combine_color_codes", "octal_code"]
 
@@ -164,13 +166,17 @@ def combine_color_codes(
     mode:
         One of :data:`COLOR_CODE_MODES` (see the module docstring).
     distance:
-        Largest gap, in pixels, between the boxes of two members of one tag.
+        Largest gap, in pixels, between the boxes of two members of one tag
+        (0..65535).
 
     Returns
     -------
     numpy.ndarray
         Blob records: the plain blocks the mode keeps, then the code blocks.
     """
+    if not isinstance(mode, str) or mode not in COLOR_CODE_MODES:
+        raise ParameterError(f"mode must be one of {', '.join(map(repr, COLOR_CODE_MODES))}, got {mode!r}")
+    distance = check_int(distance, "distance", minimum=0, maximum=MAX_SIDE)
     if mode == "disabled" or len(raw) == 0:
         return raw
     sig = raw["signature"]

@@ -22,10 +22,18 @@ records are identical, in the same order, to the numba kernel's.
 
 Every C function gets declared ``argtypes`` (``numpy.ctypeslib.ndpointer``
 for arrays, so a wrong dtype, rank or layout raises ``ctypes.ArgumentError``
-instead of reaching C) and ``restype``; struct sizes are checked against the
-library's own ``sizeof`` at load time, and ``struct pyxy_blob``'s field
-offsets against :data:`~pyxy.RAW_BLOB_DTYPE`'s. The library is built for frames up to
-:func:`max_width` pixels wide. C calls release the GIL, and each thread gets
+instead of reaching C) and ``restype``. At load time the library's
+``PYXY_ABI_VERSION`` must be :data:`ABI_VERSION`, its struct sizes must
+equal these bindings', and the field offsets of ``struct pyxy_blob`` and
+``struct pyxy_config`` must be :data:`~pyxy.RAW_BLOB_DTYPE`'s and
+``_Config``'s: a library built from another header is a
+:class:`NativeLibraryError`, never a crash. The library is built for frames up to
+:func:`max_width` pixels wide.
+
+Every value is range-checked here before it is stored in a C struct field
+(``frame_width`` and ``min_run`` are 16-bit, ``min_area`` 32-bit, a
+``sigmap`` 8-bit): ctypes would otherwise cut it silently (a
+``frame_width`` of 70000 became 4464). Pixels must be ``uint8`` arrays. C calls release the GIL, and each thread gets
 its own state and blob buffer, so threads may share a Pipeline.
 
 The rest of the C API (blob readout with Python's selection, the Pixy 1 and
@@ -47,16 +55,17 @@ import numpy as np
 from numpy.ctypeslib import ndpointer
 
 from pyxy._kernels.blobs import RAW_BLOB_DTYPE
-from pyxy._validate import describe
+from pyxy._validate import MAX_SIDE, check_channels, check_int, describe
 from pyxy.blocks import Block
 from pyxy.color import BOX_FIELDS
-from pyxy.errors import FrameError, ParameterError, ProtocolError, PyxyError
+from pyxy.errors import FrameError, FrameTypeError, ParameterError, ProtocolError, PyxyError
 
 if TYPE_CHECKING:
     from pyxy.color import ColourTable
     from pyxy.signatures import SignatureSet
 
 __all__ = [
+    "ABI_VERSION",
     "BLOB_DTYPE",
     "LIBRARY_ENV",
     "NativeLibraryError",
@@ -66,6 +75,7 @@ __all__ = [
     "available",
     "build_tables",
     "classify",
+    "config_layout_problem",
     "encode_pixy1_frame",
     "encode_pixy2_blocks",
     "find_blobs",
@@ -82,6 +92,9 @@ LIBRARY_ENV = "PYXY_NATIVE_LIB"
 _NATIVE_DIR = Path(__file__).resolve().parents[2] / "native"
 _DEFAULT_LIBRARY = _NATIVE_DIR / "build" / "libpyxy.so"
 
+#: The ``PYXY_ABI_VERSION`` of ``native/include/pyxy.h`` these bindings mirror.
+ABI_VERSION = 1
+
 # pyxy_result (native/include/pyxy.h)
 PYXY_OK = 0
 PYXY_DROPPED = 1
@@ -95,8 +108,9 @@ _ERRORS = {
     -7: "PYXY_E_STATE (called out of order)",
     -8: "PYXY_E_BUFFER (the output buffer is too small)",
     -9: "PYXY_E_BLOCK (a block the wire format cannot carry)",
+    -10: "PYXY_E_BUILD (built from another header or with other limits)",
 }
-_CHANNELS = {"rgb": 0, "bgr": 1}
+_CHANNELS: dict[str, int] = {"rgb": 0, "bgr": 1}
 _LINKS = {"uart": 0, "i2c": 1, "spi": 2}
 _NO_LIMIT = ctypes.c_size_t(-1).value
 _MAX_COORDINATE = 65535
@@ -183,6 +197,21 @@ BLOB_DTYPE = RAW_BLOB_DTYPE
 _BLOCK_DTYPE = np.dtype(_Block)
 
 
+def config_layout_problem(lib: object) -> str | None:
+    """Where ``lib``'s ``struct pyxy_config`` (``pyxy_sizeof_config``, ``pyxy_config_offset``) differs from
+    these bindings' mirror of it, or None when they agree."""
+    size = lib.pyxy_sizeof_config()  # type: ignore[attr-defined]
+    if size != ctypes.sizeof(_Config):
+        return f"struct pyxy_config is {size} bytes, pyxy.native's {ctypes.sizeof(_Config)}"
+    for index, field in enumerate(_Config._fields_):
+        name = field[0]
+        got = lib.pyxy_config_offset(index)  # type: ignore[attr-defined]
+        expected = getattr(_Config, name).offset
+        if got != expected:
+            return f"struct pyxy_config has {name} at offset {got}, pyxy.native at {expected}"
+    return None
+
+
 def _blob_layout_problem(offset_of: Callable[[int, str], int], size: int, what: str) -> str | None:
     """Where ``what``'s blob layout (``offset_of(index, name)``, ``size``) differs from RAW_BLOB_DTYPE's, or None."""
     if size != RAW_BLOB_DTYPE.itemsize:
@@ -230,7 +259,11 @@ _PROTOTYPES: dict[str, tuple[object, list[object]]] = {
     "pyxy_sizeof_blob": (_size, []),
     "pyxy_sizeof_block": (_size, []),
     "pyxy_sizeof_tables": (_size, []),
+    "pyxy_sizeof_config": (_size, []),
     "pyxy_blob_offset": (_size, [ctypes.c_uint]),
+    "pyxy_config_offset": (_size, [ctypes.c_uint]),
+    "pyxy_abi_version": (ctypes.c_uint, []),
+    "pyxy_check_build": (_int, [ctypes.c_uint, _size, _size, ctypes.c_uint]),
     "pyxy_max_width": (ctypes.c_uint, []),
     "pyxy_max_runs": (ctypes.c_uint, []),
     "pyxy_max_open": (ctypes.c_uint, []),
@@ -283,6 +316,13 @@ def load() -> ctypes.CDLL:
             raise NativeLibraryError(
                 f"{path} is not a current pyxy C library ({exc}); rebuild: {_how_to_build()}"
             ) from None
+        if lib.pyxy_abi_version() != ABI_VERSION:
+            raise NativeLibraryError(
+                f"{path} was built from a pyxy.h of ABI version {lib.pyxy_abi_version()}, pyxy.native expects "
+                f"{ABI_VERSION}; rebuild: {_how_to_build()}"
+            )
+        if not 1 <= lib.pyxy_max_width() <= MAX_SIDE:
+            raise NativeLibraryError(f"{path}: PYXY_MAX_WIDTH {lib.pyxy_max_width()} is not in 1..{MAX_SIDE}")
         for what, c_size, py_size in (
             ("pyxy_block", lib.pyxy_sizeof_block(), _BLOCK_DTYPE.itemsize),
             ("pyxy_tables", lib.pyxy_sizeof_tables(), ctypes.sizeof(Tables)),
@@ -294,7 +334,7 @@ def load() -> ctypes.CDLL:
                 )
         problem = _blob_layout_problem(
             lambda index, name: lib.pyxy_blob_offset(index), lib.pyxy_sizeof_blob(), "struct pyxy_blob"
-        )
+        ) or config_layout_problem(lib)
         if problem is not None:
             raise NativeLibraryError(
                 f"{path}: {problem} (built with PYXY_MOMENTS=0 or another ABI?); rebuild: {_how_to_build()}"
@@ -346,24 +386,31 @@ def build_tables(signatures: SignatureSet) -> Tables:
 
 
 def _pixels(frame: np.ndarray) -> np.ndarray:
-    frame = np.ascontiguousarray(frame, dtype=np.uint8)
+    """``frame`` as C-contiguous uint8 pixels; other dtypes are refused (C would read each value's low byte)."""
+    if not isinstance(frame, np.ndarray):
+        raise FrameTypeError(f"pixels must be a numpy array of dtype uint8, got {describe(frame)}")
+    if isinstance(frame, np.ma.MaskedArray):
+        raise FrameTypeError("pixels must be a plain numpy array, got a masked array (its mask would be ignored)")
+    if frame.dtype != np.uint8:
+        raise FrameTypeError(f"pixels must have dtype uint8 (8-bit colour levels), got dtype {frame.dtype}")
     if frame.ndim < 1 or frame.shape[-1] != 3:
         raise FrameError(f"pixels must have a last axis of 3 channels, got shape {frame.shape}")
-    return frame
+    return np.ascontiguousarray(frame)
 
 
 def hsv_full(frame: np.ndarray, channels: Literal["rgb", "bgr"] = "rgb") -> np.ndarray:
-    """C's ``pyxy_hsv`` of every pixel of ``frame`` (any shape ending in 3): H, S, V as :func:`pyxy.hsv_full`."""
+    """C's ``pyxy_hsv`` of every pixel of ``frame`` (uint8, any shape ending in 3): H, S, V as :func:`pyxy.hsv_full`."""
+    order = _CHANNELS[check_channels(channels)]
     pixels = _pixels(frame)
     out = np.empty_like(pixels)
-    _check(load().pyxy_hsv_row(pixels, pixels.size // 3, _CHANNELS[channels], out), "pyxy_hsv_row")
+    _check(load().pyxy_hsv_row(pixels, pixels.size // 3, order, out), "pyxy_hsv_row")
     return out
 
 
 def classify(
     frame: np.ndarray, tables: Tables | NativeTables, channels: Literal["rgb", "bgr"] | None = None
 ) -> np.ndarray:
-    """C's per-pixel signature (0..7) of ``frame`` (any shape ending in 3), as :func:`pyxy.classify`.
+    """C's per-pixel signature (0..7) of ``frame`` (uint8, any shape ending in 3), as :func:`pyxy.classify`.
 
     ``tables`` come from :func:`build_tables` (``channels`` default ``"rgb"``)
     or :func:`tables_for` (``channels`` default: the tables' own).
@@ -371,10 +418,12 @@ def classify(
     pixels = _pixels(frame)
     out = np.empty(pixels.shape[:-1], np.uint8)
     if isinstance(tables, NativeTables):
-        order = tables.channels if channels is None else _CHANNELS[channels]
+        order = tables.channels if channels is None else _CHANNELS[check_channels(channels)]
         tables = tables.tables
+    elif isinstance(tables, Tables):
+        order = _CHANNELS[check_channels(channels or "rgb")]
     else:
-        order = _CHANNELS[channels or "rgb"]
+        raise ParameterError(f"tables must be pyxy.native.Tables or NativeTables, got {describe(tables)}")
     _check(load().pyxy_classify_row(ctypes.byref(tables), order, pixels, out.size, out), "pyxy_classify_row")
     return out
 
@@ -387,9 +436,9 @@ class NativeTables:
     def __init__(self, tables: Tables, channels: Literal["rgb", "bgr"]) -> None:
         if not isinstance(tables, Tables):
             raise ParameterError(f"tables must be pyxy.native.Tables (from build_tables), got {describe(tables)}")
+        self.channels = _CHANNELS[check_channels(channels)]
         self.tables = Tables.from_buffer_copy(tables)  # a private copy: what the C kernel reads stays as built
         self.address = ctypes.addressof(self.tables)
-        self.channels = _CHANNELS[channels]
 
 
 _tables_cache: weakref.WeakKeyDictionary[ColourTable, NativeTables] = weakref.WeakKeyDictionary()
@@ -470,18 +519,28 @@ def find_blobs(
     """Find the blobs of ``frame[y0:y1, x0:x1]`` in C; write blob records to ``out``; return how many.
 
     The contract of ``pyxy._kernels.blobs.find_blobs`` (same records, same
-    order), with the signature boxes replaced by :class:`NativeTables`.
+    order), with the signature boxes replaced by :class:`NativeTables`:
+    when the region holds more blobs than ``out`` has room for, the return
+    value is the number of blobs (``out``'s length plus the C kernel's
+    ``pyxy_dropped``) and ``out`` holds some of them, so the caller finds
+    them again with a large enough ``out``.
 
     Parameters
     ----------
     frame : uint8[H, W, 3], pixels packed (strides (any, 3, 1)); copied otherwise
     tables : the signatures' C tables and channel order (:func:`tables_for`)
-    min_run : int >= 1, shorter runs are dropped
-    min_area : int >= 0, smaller blobs are not written
+    min_run : int, 1..65535, shorter runs are dropped
+    min_area : int, 0..2**31 - 1, smaller blobs are not written
     x0, x1, y0, y1 : the region, 0 <= x0 < x1 <= W, 0 <= y0 < y1 <= H
-    out : RAW_BLOB_DTYPE[>= output_capacity(y1 - y0, x1 - x0, min_run, min_area)], C-contiguous
+    out : RAW_BLOB_DTYPE[n], C-contiguous
     """
     lib = load()
+    if not isinstance(frame, np.ndarray) or frame.dtype != np.uint8 or frame.ndim != 3 or frame.shape[2] != 3:
+        raise FrameTypeError(f"frame must be a uint8[H, W, 3] numpy array, got {describe(frame)}")
+    min_run = check_int(min_run, "min_run", minimum=1, maximum=MAX_SIDE)
+    min_area = check_int(min_area, "min_area", minimum=0)
+    x0, x1, y0, y1 = (check_int(v, name, minimum=0, maximum=MAX_SIDE + 1) for v, name in
+                      ((x0, "x0"), (x1, "x1"), (y0, "y0"), (y1, "y1")))  # fmt: skip
     if frame.strides[1:] != (3, 1) or frame.strides[0] < 3 * frame.shape[1]:
         frame = np.ascontiguousarray(frame)
     _check_region(frame, x0, x1, y0, y1, lib)
@@ -490,8 +549,8 @@ def find_blobs(
     capacity = len(out)
     config = _workspace.config
     config.tables = tables.address
-    config.min_area = min(min_area, 0xFFFFFFFF)
-    config.min_run = min(min_run, _MAX_COORDINATE)
+    config.min_area = min_area
+    config.min_run = min_run
     config.frame_width = frame.shape[1]
     config.x0, config.x1, config.y0 = x0, x1, y0
     config.channels = tables.channels
@@ -499,8 +558,8 @@ def find_blobs(
     result = lib.pyxy_find_blobs(
         _state(lib), ctypes.byref(config), frame, frame.strides[0], y1 - y0, out, capacity, ctypes.byref(count)
     )
-    if result == PYXY_DROPPED:  # out is sized for the worst case, so this is a bug
-        raise PyxyError(f"pyxy_find_blobs dropped {lib.pyxy_dropped(_state(lib))} blobs: out has {capacity} records")
+    if result == PYXY_DROPPED:  # out was full: say how many there are, for a caller to make room
+        return capacity + int(lib.pyxy_dropped(_state(lib)))
     _check(result, "pyxy_find_blobs")
     return count.value
 
@@ -516,12 +575,18 @@ class Stream:
     tables:
         :class:`NativeTables` (or :class:`Tables` from :func:`build_tables`, RGB pixels).
     frame_width:
-        Pixels per row (each pushed row has this many).
+        Pixels per row (each pushed row has this many): 1..:func:`max_width`
+        (the library's PYXY_MAX_WIDTH; at most 65535).
     min_run, min_area:
-        As for :class:`pyxy.Pipeline`.
+        As for :class:`pyxy.Pipeline` (1..65535 and 0..2**31 - 1).
     capacity:
-        Most blobs kept; when more finish, the largest are kept and
-        :attr:`dropped` counts the others.
+        Most blobs kept (0..2**31 - 1); when more finish, the largest are
+        kept and :attr:`dropped` counts the others.
+
+    Raises
+    ------
+    ParameterError
+        A value out of its range (nothing is cut to fit a C field).
     """
 
     def __init__(
@@ -534,9 +599,15 @@ class Stream:
         capacity: int = 1024,
     ) -> None:
         self._lib = load()
+        widest = int(self._lib.pyxy_max_width())
+        frame_width = check_int(frame_width, f"frame_width (this library's PYXY_MAX_WIDTH is {widest})",
+                                minimum=1, maximum=widest)  # fmt: skip
+        min_run = check_int(min_run, "min_run", minimum=1, maximum=MAX_SIDE)
+        min_area = check_int(min_area, "min_area", minimum=0)
+        capacity = check_int(capacity, "capacity", minimum=0)
         self._tables = tables if isinstance(tables, NativeTables) else NativeTables(tables, "rgb")
         self._state = ctypes.create_string_buffer(self._lib.pyxy_sizeof_state())
-        self._blobs = np.empty(max(capacity, 0), BLOB_DTYPE)
+        self._blobs = np.empty(capacity, BLOB_DTYPE)
         self._config = _Config(
             self._tables.address, min_area, min_run, frame_width, 0, frame_width, 0, self._tables.channels
         )
@@ -551,7 +622,7 @@ class Stream:
 
     def push_row(self, row: np.ndarray) -> None:
         """Process the next row: ``uint8[frame_width, 3]``."""
-        row = np.ascontiguousarray(row, np.uint8)
+        row = _pixels(row)
         if row.shape != (self._width, 3):
             raise FrameError(f"row must have shape ({self._width}, 3), got {row.shape}")
         _check(self._lib.pyxy_push_row(self._state, row.ctypes.data), "pyxy_push_row")
@@ -579,6 +650,10 @@ def select_blobs(
 ) -> list[tuple[int, int, int, int, int, int, int]]:
     """C's ``pyxy_select`` on blob records: ``(signature, x, y, width, height, angle, area)`` per block, in order."""
     lib = load()
+    max_blocks = check_int(max_blocks, "max_blocks", minimum=0, allow_none=True)
+    max_blocks_per_signature = check_int(
+        max_blocks_per_signature, "max_blocks_per_signature", minimum=0, allow_none=True
+    )
     blobs = _blob_records(raw)
     limit = len(blobs) if max_blocks is None else min(max_blocks, len(blobs))
     out = np.zeros(limit, _BLOCK_DTYPE)
@@ -608,6 +683,8 @@ def _block_array(blocks: Iterable[Block]) -> np.ndarray:
 def encode_pixy1_frame(blocks: Iterable[Block], link: Literal["uart", "i2c", "spi"] = "uart") -> bytes:
     """C's ``pyxy_pixy1_encode_frame``: the bytes of ``pyxy.protocol.pixy1.encode_frame``."""
     lib = load()
+    if not isinstance(link, str) or link not in _LINKS:
+        raise ParameterError(f"link must be 'uart', 'i2c' or 'spi', got {describe(link)}")
     array = _block_array(blocks)
     size = lib.pyxy_pixy1_frame_size(array, len(array))
     buf = np.zeros(max(size, 1), np.uint8)
@@ -622,6 +699,8 @@ def encode_pixy1_frame(blocks: Iterable[Block], link: Literal["uart", "i2c", "sp
 def encode_pixy2_blocks(blocks: Iterable[Block], sigmap: int = 0xFF, max_blocks: int = 0xFF) -> bytes:
     """C's ``pyxy_pixy2_encode_blocks``: the getBlocks reply for ``GetBlocks(sigmap, max_blocks)``."""
     lib = load()
+    sigmap = check_int(sigmap, "sigmap", minimum=0, maximum=0xFF)
+    max_blocks = check_int(max_blocks, "max_blocks", minimum=0, maximum=0xFF)
     array = _block_array(blocks)
     buf = np.zeros(6 + 14 * 18, np.uint8)
     length = ctypes.c_size_t(0)

@@ -6,7 +6,9 @@ Data flow::
     .process(frame)
         check_frame                   H x W x 3 uint8, any strides
         _kernels.blobs.find_blobs     classify + runs + assembly, one fused pass
-                                      (min_area applied here)
+                                      (min_area applied here), into a blob buffer
+                                      that starts small and grows when a frame
+                                      holds more (the frame is found again)
         rules                         rules="pixy": Pixy's block rules (drops, merges,
                                       deletions; pyxy.rules), as the firmware does
                                       before its colour codes
@@ -23,7 +25,7 @@ deterministic function of the frame.
 from __future__ import annotations
 
 import threading
-from typing import Any
+from typing import Any, NamedTuple
 
 import numba
 import numpy as np
@@ -32,9 +34,9 @@ from pyxy import _backend
 from pyxy._kernels import blobs as _kb
 from pyxy._kernels import select as _ks
 from pyxy._kernels.blobs import MAX_FRAME_SIDE, RAW_BLOB_DTYPE
-from pyxy._validate import check_channels, check_frame, check_int, describe
+from pyxy._validate import MAX_SIDE, check_channels, check_frame, check_int, describe
 from pyxy.blocks import BLOCK_DTYPE, Blocks
-from pyxy.color import Channels, colour_table
+from pyxy.color import Channels, ColourTable, colour_table
 from pyxy.colorcodes import COLOR_CODE_MODES, ColorCodeMode, combine_color_codes
 from pyxy.errors import FrameError, ParameterError, ParameterTypeError
 from pyxy.rules import BlockRules, Rules, check_rules
@@ -49,12 +51,18 @@ def select_blocks(
     max_blocks_per_signature: int | None = None,
     orientation: bool = False,
 ) -> Blocks:
-    """Order raw blob records (:data:`~pyxy.RAW_BLOB_DTYPE`), apply the caps, return :class:`Blocks`."""
+    """Order raw blob records (:data:`~pyxy.RAW_BLOB_DTYPE`), apply the caps, return :class:`Blocks`.
+
+    ``max_blocks`` and ``max_blocks_per_signature`` are as for
+    :class:`Pipeline` (``None``: no cap); ``orientation`` gives plain blocks
+    their major axis angle.
+    """
+    max_blocks = check_int(max_blocks, "max_blocks", minimum=0, allow_none=True)
+    cap = check_int(max_blocks_per_signature, "max_blocks_per_signature", minimum=0, allow_none=True)
+    if not isinstance(orientation, (bool, np.bool_)):
+        raise ParameterTypeError(f"orientation must be True or False, got {describe(orientation)}")
     return _selected(
-        np.ascontiguousarray(raw, dtype=RAW_BLOB_DTYPE),
-        max_blocks,
-        -1 if max_blocks_per_signature is None else max_blocks_per_signature,
-        orientation,
+        np.ascontiguousarray(raw, dtype=RAW_BLOB_DTYPE), max_blocks, -1 if cap is None else cap, bool(orientation)
     )
 
 
@@ -71,24 +79,57 @@ def _check_roi(roi: Any) -> tuple[int, int, int, int] | None:
         return None
     if isinstance(roi, (str, bytes)) or not hasattr(roi, "__len__") or len(roi) != 4:
         raise ParameterError(f"roi must be (x, y, width, height) or None, got {describe(roi)}")
+    # Frames are at most MAX_SIDE a side, so no roi beyond that could ever fit one.
     x, y, w, h = (
-        check_int(v, f"roi {name}", minimum=0) for v, name in zip(roi, ("x", "y", "width", "height"), strict=True)
+        check_int(v, f"roi {name}", minimum=0, maximum=MAX_SIDE - (name in "xy"))
+        for v, name in zip(roi, ("x", "y", "width", "height"), strict=True)
     )
     if w < 1 or h < 1:
         raise ParameterError(f"roi width and height must be >= 1, got {w}x{h}")
     return x, y, w, h
 
 
+def first_capacity(rows: int, cols: int, min_run: int, min_area: int) -> int:
+    """Blob records a region's output buffer starts with: a few thousand, never more than the region can hold.
+
+    The worst case (one blob per ``max(min_run, min_area, 1)`` pixels, a
+    checkerboard) would be 23 GiB of records for a 20000 x 20000 frame with
+    ``min_run=1, min_area=0``; photographs give tens to hundreds of blobs.
+    A frame that finds more blobs than the buffer holds is found again with
+    a buffer that holds them all (:meth:`Pipeline._find`), and the buffer
+    is kept for the next frames.
+    """
+    return min(_kb.output_capacity(rows, cols, min_run, min_area), 4096 + rows * cols // 1024)
+
+
 class _Scratch:
-    """The kernel's buffers for one region size: blob records out, int64 work, row bytes."""
+    """The kernel's buffers for one region size: blob records out (grown on demand), int64 work, row bytes."""
 
     __slots__ = ("out", "row_bytes", "shape", "work")
 
     def __init__(self, rows: int, cols: int, min_run: int, min_area: int) -> None:
         self.shape = (rows, cols)
-        self.out = np.empty(_kb.output_capacity(rows, cols, min_run, min_area), RAW_BLOB_DTYPE)
+        self.out = np.empty(first_capacity(rows, cols, min_run, min_area), RAW_BLOB_DTYPE)
         self.work = np.empty(_kb.work_size(max(cols, 1), min_run), np.int64)
         self.row_bytes = np.empty(_kb.row_bytes_size(max(cols, 1)), np.uint8)
+
+
+#: Most bytes of band buffers ``Pipeline(threads=N)`` allocates per frame; a larger frame runs on one thread.
+BANDED_BUDGET = 256 * 2**20
+
+
+def _banded_bytes(rows: int, cols: int, bands: int, min_run: int, min_area: int) -> int:
+    """Bytes of blob records :func:`~pyxy._kernels.blobs.find_blobs_banded` allocates for its bands."""
+    band_rows = -(-rows // bands)
+    return bands * int(_kb.band_capacity(band_rows, cols, min_run, min_area)) * RAW_BLOB_DTYPE.itemsize
+
+
+class _State(NamedTuple):
+    """What a signature set decides, swapped as one object so a frame sees one set (read once per call)."""
+
+    signatures: SignatureSet
+    table: ColourTable
+    cc_signatures: frozenset[int]
 
 
 class Pipeline:
@@ -104,25 +145,27 @@ class Pipeline:
         Channel order of the frames: ``"rgb"`` (default) or ``"bgr"`` (OpenCV).
     min_run:
         Runs of one signature shorter than this many pixels are noise and
-        dropped before assembly (>= 1; default 2).
+        dropped before assembly (1..65535; default 2).
     min_area:
-        Blobs with fewer pixels are dropped (Pixy's "Min block area", default 20).
+        Blobs with fewer pixels are dropped (Pixy's "Min block area", default
+        20; 0..2**31 - 1).
     max_blocks:
         Report at most this many blocks, the largest first (default 100;
-        ``None`` for all).
+        ``None`` for all; at most 2**31 - 1).
     max_blocks_per_signature:
-        Keep at most this many blocks of each signature (``None``: no limit).
+        Keep at most this many blocks of each signature (``None``: no limit;
+        at most 2**31 - 1).
     color_codes:
         Pixy's colour-code mode: ``"enabled"`` (default), ``"disabled"``,
         ``"only"`` or ``"mixed"``; see :mod:`pyxy.colorcodes`. It matters only
         when a signature has ``color_code=True`` (or in ``"only"`` mode).
     color_code_distance:
         Largest gap in pixels between the boxes of two patches of one
-        colour-code tag (default 8).
+        colour-code tag (default 8; 0..65535).
     roi:
         ``(x, y, width, height)``: process only that region of each frame.
         Block coordinates stay frame coordinates. ``None`` (default): the
-        whole frame.
+        whole frame. Frames are at most 65535 px a side, and so is the roi.
     orientation:
         Give plain blocks an ``angle``: the direction of the blob's major
         axis in whole degrees (counter-clockwise, y up, -90..90). Default
@@ -134,6 +177,10 @@ class Pipeline:
         cross band borders are stitched. The blocks are identical to
         ``threads=1``; only tall frames gain, and only when the cores are
         free (a busy second core makes two threads slower than one).
+        1..256. The bands' buffers are sized for their worst case, so a
+        frame for which they would exceed :data:`BANDED_BUDGET` bytes (with
+        ``min_run=1, min_area=0``, about 4 megapixels; with the defaults, 80) runs
+        on one thread.
     rules:
         ``"pixy"`` (default): report what a real Pixy reports. After the
         exact connected components, the firmware's block stage runs (the
@@ -174,7 +221,7 @@ class Pipeline:
         rules: Rules = "pixy",
     ) -> None:
         self._channels = check_channels(channels)
-        self._min_run = check_int(min_run, "min_run", minimum=1)
+        self._min_run = check_int(min_run, "min_run", minimum=1, maximum=MAX_SIDE)
         self._min_area = check_int(min_area, "min_area", minimum=0)
         self._max_blocks = check_int(max_blocks, "max_blocks", minimum=0, allow_none=True)
         self._max_per_sig = check_int(max_blocks_per_signature, "max_blocks_per_signature", minimum=0, allow_none=True)
@@ -184,7 +231,7 @@ class Pipeline:
                 f"color_codes must be one of {', '.join(map(repr, COLOR_CODE_MODES))}, got {color_codes!r}"
             )
         self._cc_mode: ColorCodeMode = color_codes
-        self._cc_distance = check_int(color_code_distance, "color_code_distance", minimum=0)
+        self._cc_distance = check_int(color_code_distance, "color_code_distance", minimum=0, maximum=MAX_SIDE)
         self._roi = _check_roi(roi)
         self._threads = check_int(threads, "threads", minimum=1, maximum=256)
         if not isinstance(orientation, (bool, np.bool_)):
@@ -210,15 +257,18 @@ class Pipeline:
 
     @property
     def signatures(self) -> SignatureSet:
-        """A copy of the signature set in use; assign a new set to change it."""
-        return self._signatures.copy()
+        """A copy of the signature set in use; assign a new set to change it.
+
+        Assigning is safe while other threads call :meth:`process`: each
+        frame is processed wholly with the set in use when its call began.
+        """
+        return self._state.signatures.copy()
 
     @signatures.setter
     def signatures(self, signatures: SignatureSet | Any) -> None:
         copy = as_signature_set(signatures).copy()
-        self._table = colour_table(copy, self._channels)
-        self._signatures = copy
-        self._cc_signatures = frozenset(slot for slot, sig in copy.enabled_items() if sig.color_code)
+        cc = frozenset(slot for slot, sig in copy.enabled_items() if sig.color_code)
+        self._state = _State(copy, colour_table(copy, self._channels), cc)  # one assignment: atomic
 
     channels = property(lambda self: self._channels, doc="Channel order of the frames.")
     min_run = property(lambda self: self._min_run, doc="Shortest run kept, in pixels.")
@@ -239,7 +289,7 @@ class Pipeline:
     @property
     def table_nbytes(self) -> int:
         """Bytes of colour-classification tables this pipeline holds (its signature boxes: at most 49)."""
-        return self._table.nbytes
+        return self._state.table.nbytes
 
     def find_blobs(self, frame: np.ndarray) -> np.ndarray:
         """All blobs of ``frame`` with area >= min_area, unordered.
@@ -252,23 +302,25 @@ class Pipeline:
         """
         frame = check_frame(frame)
         region = self._region(frame)
+        state = self._state
         if self._scratch_lock.acquire(blocking=False):
             try:
-                return self._find(frame, region, self._scratch_for(region)).copy()
+                return self._find(frame, region, self._scratch_for(region), state).copy()
             finally:
                 self._scratch_lock.release()
-        return self._find(frame, region, self._new_scratch(region))
+        return self._find(frame, region, self._new_scratch(region), state)
 
     def process(self, frame: np.ndarray) -> Blocks:
         """The blocks of one frame, largest first. See the class docstring."""
         frame = check_frame(frame)
         region = self._region(frame)
+        state = self._state  # read once: another thread may assign new signatures meanwhile
         if self._scratch_lock.acquire(blocking=False):
             try:
-                return self._select(self._find(frame, region, self._scratch_for(region)), frame)
+                return self._select(self._find(frame, region, self._scratch_for(region), state), frame, state)
             finally:
                 self._scratch_lock.release()
-        return self._select(self._find(frame, region, self._new_scratch(region)), frame)
+        return self._select(self._find(frame, region, self._new_scratch(region), state), frame, state)
 
     def _region(self, frame: np.ndarray) -> tuple[int, int, int, int]:
         """``(x0, x1, y0, y1)`` of the pixels to process in ``frame``."""
@@ -294,36 +346,57 @@ class Pipeline:
             self._scratch = self._new_scratch(region)
         return self._scratch
 
-    def _find(self, frame: np.ndarray, region: tuple[int, int, int, int], scratch: _Scratch) -> np.ndarray:
+    def _find(
+        self, frame: np.ndarray, region: tuple[int, int, int, int], scratch: _Scratch, state: _State
+    ) -> np.ndarray:
+        """The blobs of ``region``, in ``scratch.out`` (grown when the frame holds more than it did)."""
+        x0, x1, y0, y1 = region
+        if x1 <= x0 or y1 <= y0:
+            return scratch.out[:0]
+        n = self._run_kernel(frame, region, scratch, state)
+        if n > len(scratch.out):
+            # The kernels count every blob but write only as many as fit: find them again with room for all,
+            # and a quarter more for the frames that follow.
+            worst = _kb.output_capacity(y1 - y0, x1 - x0, self._min_run, self._min_area)
+            scratch.out = np.empty(min(worst, n + n // 4), RAW_BLOB_DTYPE)
+            n = self._run_kernel(frame, region, scratch, state)
+        return scratch.out[:n]
+
+    def _run_kernel(
+        self, frame: np.ndarray, region: tuple[int, int, int, int], scratch: _Scratch, state: _State
+    ) -> int:
+        """How many blobs the region holds; the first ``len(scratch.out)`` of them are written there."""
         x0, x1, y0, y1 = region
         out = scratch.out
-        if x1 <= x0 or y1 <= y0:
-            return out[:0]
-        boxes, bgr, min_run, min_area = self._table.boxes, self._channels == "bgr", self._min_run, self._min_area
+        boxes, bgr, min_run, min_area = state.table.boxes, self._channels == "bgr", self._min_run, self._min_area
         if _backend.backend() == "native":  # the C kernel: the same records (threads are a numba feature)
-            n = _backend.native_find_blobs(self._table, self._signatures, frame, min_run, min_area, x0, x1, y0, y1, out)
-            return out[:n]
+            return _backend.native_find_blobs(
+                state.table, state.signatures, frame, min_run, min_area, x0, x1, y0, y1, out
+            )
         threads = min(self._threads, y1 - y0, numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
+        bands = _kb.band_count(y1 - y0, threads)
+        if threads > 1 and _banded_bytes(y1 - y0, x1 - x0, bands, min_run, min_area) > BANDED_BUDGET:
+            threads = 1  # the bands' buffers are sized for their worst case: too big, so one pass, the same blobs
         if threads > 1:
-            bands = _kb.band_count(y1 - y0, threads)
             # Threads for this call only: the caller's numba setting is restored.
             before = numba.get_num_threads()
             numba.set_num_threads(threads)
             try:
-                n = _kb.find_blobs_banded(frame, boxes, bgr, min_run, min_area, x0, x1, y0, y1, bands, threads, out)
+                return int(
+                    _kb.find_blobs_banded(frame, boxes, bgr, min_run, min_area, x0, x1, y0, y1, bands, threads, out)
+                )
             finally:
                 numba.set_num_threads(before)
-        else:
-            n = _kb.find_blobs(
-                frame, boxes, bgr, min_run, min_area, x0, x1, y0, y1, out, scratch.work, scratch.row_bytes
-            )
-        return out[:n]
+        return int(
+            _kb.find_blobs(frame, boxes, bgr, min_run, min_area, x0, x1, y0, y1, out, scratch.work, scratch.row_bytes)
+        )
 
-    def _select(self, raw: np.ndarray, frame: np.ndarray) -> Blocks:
+    def _select(self, raw: np.ndarray, frame: np.ndarray, state: _State) -> Blocks:
+        cc = state.cc_signatures
         if self._block_rules is not None and len(raw):  # before the colour codes, as in the firmware
-            raw = self._block_rules.apply(raw, frame.shape[1], frame.shape[0], self._cc_signatures)
-        if self._cc_mode == "only" or (self._cc_mode != "disabled" and self._cc_signatures):
-            raw = combine_color_codes(raw, self._cc_signatures, self._cc_mode, self._cc_distance)
+            raw = self._block_rules.apply(raw, frame.shape[1], frame.shape[0], cc)
+        if self._cc_mode == "only" or (self._cc_mode != "disabled" and cc):
+            raw = combine_color_codes(raw, cc, self._cc_mode, self._cc_distance)
         # raw is the kernel's (or the colour-code stage's) contiguous record array already.
         return _selected(raw, self._max_blocks, self._signature_cap, self._orientation)
 
@@ -331,7 +404,7 @@ class Pipeline:
 
     def __repr__(self) -> str:
         return (
-            f"Pipeline({self._signatures!r}, channels={self._channels!r}, min_run={self._min_run}, "
+            f"Pipeline({self._state.signatures!r}, channels={self._channels!r}, min_run={self._min_run}, "
             f"min_area={self._min_area}, max_blocks={self._max_blocks}, "
             f"max_blocks_per_signature={self._max_per_sig}, color_codes={self._cc_mode!r}, "
             f"color_code_distance={self._cc_distance}, roi={self._roi}, orientation={self._orientation}, "

@@ -80,7 +80,7 @@ from typing import Any
 
 import numpy as np
 
-from pyxy._validate import check_channels, check_frame, describe
+from pyxy._validate import MAX_INT, check_channels, check_frame, describe
 from pyxy.color import Channels, hsv_full
 from pyxy.errors import ParameterError, ParameterTypeError, TeachError
 from pyxy.signatures import MAX_RANGE, Signature
@@ -144,6 +144,8 @@ def _int_tuple(value: Any, n: int, name: str, form: str) -> tuple[int, ...]:
     for item in value:
         if isinstance(item, (bool, np.bool_)) or not isinstance(item, (int, np.integer)):
             raise ParameterTypeError(f"{name} must be {form} of integers, got {describe(value)}")
+        if not -MAX_INT <= int(item) <= MAX_INT:
+            raise ParameterError(f"{name} must be {form} of integers in -{MAX_INT}..{MAX_INT}, got {describe(value)}")
         items.append(int(item))
     return tuple(items)
 

@@ -98,7 +98,7 @@ from typing import Any
 import numpy as np
 
 from pyxy._assignment import _gated_assignment, linear_sum_assignment
-from pyxy._validate import check_int, describe
+from pyxy._validate import MAX_SIDE, check_int, describe
 from pyxy.blocks import BLOCK_DTYPE, Block, Blocks
 from pyxy.errors import ParameterError, ParameterTypeError, SignatureError
 from pyxy.pipeline import Pipeline
@@ -282,8 +282,8 @@ def _check_frame_size(value: Any) -> tuple[int, int]:
     if not isinstance(value, (tuple, list)) or len(value) != 2:
         raise ParameterTypeError(f"frame_size must be a (width, height) pair of integers, got {describe(value)}")
     return (
-        check_int(value[0], "frame_size width", minimum=1),
-        check_int(value[1], "frame_size height", minimum=1),
+        check_int(value[0], "frame_size width", minimum=1, maximum=MAX_SIDE),
+        check_int(value[1], "frame_size height", minimum=1, maximum=MAX_SIDE),
     )
 
 
@@ -307,13 +307,14 @@ class Tracker:
         track's predicted centre is never matched to it. ``None`` (default):
         10% of the frame diagonal (37.8 px on Pixy2's 316 x 208 frame).
     max_age:
-        ``age`` saturates at this value (default 255, as Pixy2's one byte).
+        ``age`` saturates at this value (default 255, as Pixy2's one byte;
+        1..2**31 - 1).
     lost_after:
         A track missed in more than this many consecutive frames is
         forgotten; until then an object that reappears inside the gate gets
         its index back (default 10; 0 forgets a track the first frame it is
-        missing). Frames it spends merged into another block of its
-        signature are not missed frames (see the module docstring).
+        missing; at most 2**31 - 1). Frames it spends merged into another
+        block of its signature are not missed frames (see the module docstring).
     size_weight:
         Weight of the mean width and height difference, in pixels, against
         the centre distance in the matching cost (default 1: a pixel of size
@@ -322,8 +323,8 @@ class Tracker:
     frame_size:
         ``(width, height)`` of the frames the blocks passed to :meth:`update`
         come from: it sets the default gate and the border where predictions
-        stop. Default Pixy2's ``(316, 208)``; :meth:`process` uses each
-        frame's own size.
+        stop. Default Pixy2's ``(316, 208)``; each side 1..65535, as a
+        frame's; :meth:`process` uses each frame's own size.
 
     Examples
     --------

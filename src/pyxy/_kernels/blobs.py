@@ -510,7 +510,8 @@ def find_band(
     min_area : int >= 0, smaller blobs are not written (unless border blobs)
     x0, x1, y0, y1 : the region, 0 <= x0 < x1 <= W, 0 <= y0 < y1 <= H
     pin_top, keep_bottom : bool, see above
-    out : RAW_BLOB_DTYPE[>= band_capacity(y1 - y0, x1 - x0, ...)]
+    out : RAW_BLOB_DTYPE[n]; blobs beyond the first n are counted, not written (a band to be
+        stitched needs them all: n >= band_capacity(y1 - y0, x1 - x0, ...))
     is_border : bool[len(out)] (written only when pin_top or keep_bottom)
     top_runs, bottom_runs : int64[(x1 - x0) // min_run + 1, 4]
     n_edge : int64[2]
@@ -649,9 +650,10 @@ def find_band(
                 state[root] = _DONE
                 border = pinned[root] != 0 or (keep_bottom and y == y1)
                 if border or stats[root, _AREA] >= min_area:
-                    _write_blob(out, n_out, stats, root)
-                    if pin_top or keep_bottom:
-                        is_border[n_out] = border
+                    if n_out < out.shape[0]:  # a full out: counted, not written (the caller grows it)
+                        _write_blob(out, n_out, stats, root)
+                        if pin_top or keep_bottom:
+                            is_border[n_out] = border
                     emitted[root] = n_out
                     n_out += 1
                 if pinned[root] == 0:
@@ -675,8 +677,11 @@ def find_band(
 def find_blobs(frame, boxes, bgr, min_run, min_area, x0, x1, y0, y1, out, work, row_bytes):
     """Find the blobs of the region ``x0..x1-1`` x ``y0..y1-1`` of ``frame``; return how many.
 
-    ``out`` is ``RAW_BLOB_DTYPE[>= output_capacity(y1 - y0, x1 - x0, ...)]``;
-    blobs with area < ``min_area`` are not written. ``work`` and
+    ``out`` is ``RAW_BLOB_DTYPE[n]``, any ``n``: when the region holds more
+    blobs than that, the first ``n`` are written and the return value is
+    still the number of blobs, so a caller whose ``out`` was too small calls
+    again with one that large (at most :func:`output_capacity`).
+    Blobs with area < ``min_area`` are not written. ``work`` and
     ``row_bytes`` are scratch as for :func:`find_band`; nothing is allocated
     here, so a caller that keeps them makes a frame allocation-free.
     """
@@ -753,10 +758,13 @@ def find_blobs_banded(frame, boxes, bgr, min_run, min_area, x0, x1, y0, y1, n_ba
                 k += 1
     # Fold every border blob into its root (the lowest id of its set), in id order.
     n_out = 0
+    # As in find_blobs, an out too small for them all gets the first blobs and the count of all.
+    capacity = out.shape[0]
     for b in range(n_bands):
         for i in range(counts[b]):
             if not borders[b, i]:
-                out[n_out] = outs[b, i]
+                if n_out < capacity:
+                    out[n_out] = outs[b, i]
                 n_out += 1
                 continue
             root = _find(parent, offset[b] + i)
@@ -769,6 +777,7 @@ def find_blobs_banded(frame, boxes, bgr, min_run, min_area, x0, x1, y0, y1, n_ba
     for b in range(n_bands):
         for i in range(counts[b]):
             if borders[b, i] and _find(parent, offset[b] + i) == offset[b] + i and outs[b, i].area >= min_area:
-                out[n_out] = outs[b, i]
+                if n_out < capacity:
+                    out[n_out] = outs[b, i]
                 n_out += 1
     return n_out
