@@ -244,7 +244,12 @@ def test_roi_partly_outside_the_image_is_clipped() -> None:
     image = shaded_patch((44, 166, 72))
     region = sample_region(image, roi=(-10, -10, 30, 20))
     assert np.count_nonzero(region) == 20 * 10
-    assert teach(image, roi=(-10, -10, 30, 20)) == teach(image, roi=(0, 0, 20, 10))
+    with pytest.warns(pyxy.TeachWarning, match=r"reaches outside the 60x40 image: taught from the 200 px inside it"):
+        clipped = teach(image, roi=(-10, -10, 30, 20))
+    assert clipped == teach(image, roi=(0, 0, 20, 10))
+    result = teach(image, roi=(-10, -10, 30, 20), report=True)  # the warning becomes a note
+    assert result.signature == clipped
+    assert any("reaches outside" in note for note in result.notes)
 
 
 def test_mask_teach_finds_the_object(scene: Scene, images: dict[str, np.ndarray]) -> None:

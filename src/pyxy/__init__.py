@@ -30,11 +30,12 @@ from pyxy.errors import (
     PyxyError,
     SignatureError,
     TeachError,
+    TeachWarning,
 )
 from pyxy.pipeline import Pipeline
 from pyxy.rules import RULES
 from pyxy.signatures import MAX_SIGNATURES, Signature, SignatureSet
-from pyxy.teach import teach
+from pyxy.teach import TeachResult, teach
 from pyxy.tracker import Track, Tracker
 
 __version__ = "0.1.0"
@@ -62,6 +63,8 @@ __all__ = [
     "SignatureError",
     "SignatureSet",
     "TeachError",
+    "TeachResult",
+    "TeachWarning",
     "Track",
     "Tracker",
     "__version__",

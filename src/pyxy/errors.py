@@ -27,6 +27,7 @@ __all__ = [
     "PyxyError",
     "SignatureError",
     "TeachError",
+    "TeachWarning",
 ]
 
 
@@ -64,6 +65,10 @@ class ProtocolError(PyxyError, ValueError):
 
 class TeachError(PyxyError, ValueError):
     """A sample cannot make a usable signature (grey, too small, outside the image, ...)."""
+
+
+class TeachWarning(UserWarning):
+    """A teach went ahead with something the user may not have meant (a region clipped to the image)."""
 
 
 class FirmwareError(PyxyError, ValueError):

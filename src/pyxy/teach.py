@@ -21,7 +21,16 @@ Data flow::
       --hue unwrapped about the dominant hue; 10th..90th
         percentile of the pool plus a margin; saturation
         likewise--------------------------------------------> taught box
-    taught box --Signature(hue, saturation, value=(30, 255), range=range)--> Signature
+    taught box, and the negatives: the pixels that are not the object (the
+        rest of the image; for a box drawn inside an object, the image
+        outside that object, grown from the box over cells of its colour)
+      --the taught box selects more than REST_OK of the negatives?
+        search the hue, saturation and value box that keeps most of the
+        region and rejects most of them (pyxy._discriminate)--> box
+    box --Signature(hue, saturation, value, range=range)--> Signature
+    (report=True: the signature --classify, Pipeline--> TeachResult: shares
+        of the region and of the negatives selected, the largest block
+        against the region, advice)
 
 The rules, with the reasons:
 
@@ -60,6 +69,22 @@ The rules, with the reasons:
   lighting: a darker or brighter scene keeps its colours' hue and
   saturation. pyxy keeps value open, ``(30, 255)``, leaving out only the
   near-black pixels whose hue is meaningless (see above).
+- **Negatives.** PixyMon learns from the region alone, so a red saucer on
+  red-brown wood teaches a box that selects most of the wood too. Here the
+  taught box is checked against the pixels that should not be selected;
+  when it keeps more than :data:`REST_OK` (2 %) of them, every box of a
+  grid around the dominant hue is scored by the share of the region it
+  keeps minus 1.5 times the share of the negatives it keeps, and the best
+  box replaces the taught one if it rejects more. Which pixels are
+  negatives depends on how the region was drawn: a box of which at least
+  :data:`PURE_REGION` (80 %) is the dominant colour lies *inside* its
+  object, whose pixels outside the box must not count against it, so the
+  object is found by growing the box over 4 x 4 cells of the dominant
+  colour (as in a point teach) and only the rest is negative; a box
+  drawn *around* an object holds background, and everything outside it is
+  negative; a mask or a grown point is the object itself. A narrowed box
+  fits this image more closely than the percentile box: it keeps less
+  margin for a change of light.
 - **Point teach.** The image is cut into 4 x 4 pixel cells, aligned so that
   one cell is centred on the seed. A cell's colour is the HSV of its mean
   RGB (averaging takes out sensor noise). Starting from the seed's cell, the
@@ -76,14 +101,17 @@ The rules, with the reasons:
 from __future__ import annotations
 
 import math
-from typing import Any
+import warnings
+from dataclasses import dataclass, replace
+from typing import Any, Literal, overload
 
 import numpy as np
 
+from pyxy import _discriminate
 from pyxy._validate import MAX_INT, check_channels, check_frame, describe
 from pyxy.color import Channels, hsv_full
-from pyxy.errors import ParameterError, ParameterTypeError, TeachError
-from pyxy.signatures import MAX_RANGE, Signature
+from pyxy.errors import ParameterError, ParameterTypeError, TeachError, TeachWarning
+from pyxy.signatures import MAX_RANGE, Signature, SignatureSet
 
 __all__ = [
     "CELL",
@@ -93,7 +121,11 @@ __all__ = [
     "HUELESS_VALUE",
     "HUE_MARGIN",
     "MIN_SAMPLE_PIXELS",
+    "PURE_REGION",
+    "REST_OK",
+    "REST_WARN",
     "SATURATION_MARGIN",
+    "TeachResult",
     "sample_region",
     "teach",
 ]
@@ -116,6 +148,15 @@ CELL = 4
 GROW_HUE = 6
 #: ... and whose saturation is within this factor of the seed cell's (either way).
 GROW_SATURATION = 0.6
+
+#: A box region is taken to lie inside its object when at least this share of its
+#: pixels have the dominant colour (a hue within PURE_HUE levels, a like saturation).
+PURE_REGION = 0.8
+PURE_HUE = 8
+#: The taught box is kept when it selects at most this share of the negatives...
+REST_OK = 0.02
+#: ... and a taught signature that selects more than this share of them comes with advice.
+REST_WARN = 0.05
 
 #: The sample is also taken as it would look with red and blue gains this much
 #: higher and lower (a warmer or a cooler white balance).
@@ -193,7 +234,8 @@ def _check_point(shape: tuple[int, int], point: Any) -> tuple[int, int]:
 
 
 def _to_u8(levels: np.ndarray) -> np.ndarray:
-    return np.clip(np.floor(levels + 0.5), 0, 255).astype(np.uint8)
+    out: np.ndarray = np.clip(np.floor(levels + 0.5), 0, 255).astype(np.uint8)
+    return out
 
 
 def _hueless(s: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -234,36 +276,123 @@ def _cell_edges(seed: int, size: int) -> np.ndarray:
     return np.asarray(starts, np.intp)
 
 
-def _grow(image: np.ndarray, hsv: np.ndarray, point: tuple[int, int], channels: str) -> np.ndarray:
-    import cv2
-
-    x, y = point
-    rows, cols = hsv.shape[:2]
-    row_edges, col_edges = _cell_edges(y, rows), _cell_edges(x, cols)
+def _cell_colours(
+    image: np.ndarray, row_edges: np.ndarray, col_edges: np.ndarray, channels: str
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """HSV of each cell's mean RGB, and the cells' heights and widths."""
+    rows, cols = image.shape[:2]
     sums = np.add.reduceat(np.add.reduceat(image.astype(np.int64), row_edges, axis=0), col_edges, axis=1)
     heights = np.diff(np.append(row_edges, rows))
     widths = np.diff(np.append(col_edges, cols))
     counts = heights[:, None] * widths[None, :]
     means = np.ascontiguousarray(np.floor(sums / counts[:, :, None] + 0.5).astype(np.uint8))
-    cell_hsv = hsv_full(means, channels=channels)  # type: ignore[arg-type]
+    return hsv_full(means, channels=channels), heights, widths  # type: ignore[arg-type]
+
+
+def _similar_cells(cell_hsv: np.ndarray, hue: float, saturation: float) -> np.ndarray:
+    """Cells with a hue within GROW_HUE levels of ``hue`` and a saturation within a factor GROW_SATURATION."""
     ch, cs, cv = cell_hsv[..., 0], cell_hsv[..., 1], cell_hsv[..., 2]
+    hue_step = np.abs((ch.astype(np.int64) - round(hue) + 128) % 256 - 128)
+    ratio = cs.astype(np.float64) / max(float(saturation), 1.0)
+    similar: np.ndarray = ~_hueless(cs, cv) & (hue_step <= GROW_HUE)
+    similar &= (ratio >= GROW_SATURATION) & (ratio <= 1 / GROW_SATURATION)
+    return similar
+
+
+def _connected_to(similar: np.ndarray, seeds: np.ndarray) -> np.ndarray:
+    """The 4-connected components of ``similar`` that hold a seed cell."""
+    import cv2
+
+    _, labels = cv2.connectedComponents(similar.astype(np.uint8), connectivity=4)
+    found = np.unique(labels[seeds & similar])
+    return np.isin(labels, found[found > 0])
+
+
+def _grow(image: np.ndarray, hsv: np.ndarray, point: tuple[int, int], channels: str) -> np.ndarray:
+    x, y = point
+    rows, cols = hsv.shape[:2]
+    row_edges, col_edges = _cell_edges(y, rows), _cell_edges(x, cols)
+    cell_hsv, heights, widths = _cell_colours(image, row_edges, col_edges, channels)
     i = int(np.searchsorted(row_edges, y, side="right") - 1)
     j = int(np.searchsorted(col_edges, x, side="right") - 1)
-    if _hueless(cs[i, j], cv[i, j]):
+    if _hueless(cell_hsv[i, j, 1], cell_hsv[i, j, 2]):
         sy, sx = slice(row_edges[i], row_edges[i] + heights[i]), slice(col_edges[j], col_edges[j] + widths[j])
         raise TeachError(
             _hueless_reason(hsv[sy, sx, 1], hsv[sy, sx, 2], f"the {CELL}x{CELL} cell around point (x, y) = {(x, y)}")
         )
-    # Hue within GROW_HUE levels of the seed cell's, saturation within a factor GROW_SATURATION.
-    hue_step = np.abs((ch.astype(np.int64) - int(ch[i, j]) + 128) % 256 - 128)
-    ratio = cs.astype(np.float64) / float(cs[i, j])
-    similar = ~_hueless(cs, cv) & (hue_step <= GROW_HUE) & (ratio >= GROW_SATURATION) & (ratio <= 1 / GROW_SATURATION)
-    _, labels = cv2.connectedComponents(similar.astype(np.uint8), connectivity=4)
-    cells = labels == labels[i, j]
+    seed = np.zeros(cell_hsv.shape[:2], bool)
+    seed[i, j] = True
+    cells = _connected_to(_similar_cells(cell_hsv, float(cell_hsv[i, j, 0]), float(cell_hsv[i, j, 1])), seed)
+    return np.repeat(np.repeat(cells, heights, axis=0), widths, axis=1)
+
+
+def _grow_from(image: np.ndarray, region: np.ndarray, hue: float, saturation: float, channels: str) -> np.ndarray:
+    """The cells of the dominant colour (``hue``, ``saturation``) connected to ``region``: the object it lies on."""
+    rows, cols = region.shape
+    row_edges, col_edges = np.arange(0, rows, CELL), np.arange(0, cols, CELL)
+    cell_hsv, heights, widths = _cell_colours(image, row_edges, col_edges, channels)
+    seeds = np.logical_or.reduceat(np.logical_or.reduceat(region, row_edges, axis=0), col_edges, axis=1)
+    cells = _connected_to(_similar_cells(cell_hsv, hue, saturation), seeds)
     return np.repeat(np.repeat(cells, heights, axis=0), widths, axis=1)
 
 
 # --------------------------------------------------------------------------- public API
+
+#: Which pixels a :class:`TeachResult`'s ``rest_share`` counts.
+Negatives = Literal["rest", "outside object", "none"]
+
+
+@dataclass(frozen=True, eq=False)
+class TeachResult:
+    """A taught signature with what it selects in the image it was taught from: ``teach(..., report=True)``.
+
+    ``negatives`` says which pixels ``rest_share`` counts: ``"rest"`` (every
+    pixel outside the region: for a mask, a grown point, or a box drawn
+    around the object), ``"outside object"`` (a box drawn inside an object:
+    the object's pixels outside the box are not counted against it; the
+    object is the box grown over cells of its colour) or ``"none"`` (the
+    region is the whole image).
+    """
+
+    #: The signature, as :func:`teach` returns it without ``report``.
+    signature: Signature
+    #: H x W bool: the pixels taught from.
+    region: np.ndarray
+    #: H x W bool: the pixels the signature selects in the image.
+    selected: np.ndarray
+    #: Share of the region's pixels the signature selects, 0..1.
+    region_share: float
+    #: Share of the negatives (see the class docstring) it selects, 0..1.
+    rest_share: float
+    #: Area of the largest block's box over the area of the region's bounding box (None: no block).
+    largest_block_ratio: float | None
+    negatives: Negatives
+    #: True when the box was narrowed to reject the negatives (module docstring).
+    narrowed: bool
+    #: Warnings: a region clipped to the image, a signature that selects much of the rest.
+    notes: tuple[str, ...] = ()
+
+    def summary(self) -> str:
+        """One sentence: ``selects 92 % of the region and 1.3 % of the rest of the image; ...``."""
+        rest = {"rest": "the rest of the image", "outside object": "the image outside the object"}.get(
+            self.negatives, "the rest of the image"
+        )
+        text = f"selects {self.region_share:.0%} of the region and {self.rest_share:.1%} of {rest}"
+        if self.largest_block_ratio is None:
+            return text + "; no block"
+        return text + f"; the largest block is {self.largest_block_ratio:.1f}x the region"
+
+    def advice(self) -> str:
+        """What to change when the signature selects much of the rest of the image."""
+        what = f"the signature also selects {self.rest_share:.0%} of the " + (
+            "image outside the object" if self.negatives == "outside object" else "rest of the image"
+        )
+        if self.negatives == "rest" and not self.narrowed:
+            return what + ": its colour is common there; teach from a box inside the object, or give a mask"
+        return (
+            what + ": the background has the object's colour; a smaller range (0.8) narrows the signature, "
+            "a region on the object's most saturated part helps, and a colour code tells such objects apart"
+        )
 
 
 def sample_region(
@@ -302,6 +431,36 @@ def sample_region(
     return _grow(image, hsv_full(image, channels=channels), seed, channels)
 
 
+@overload
+def teach(
+    image: np.ndarray,
+    *,
+    roi: tuple[int, int, int, int] | None = ...,
+    mask: np.ndarray | None = ...,
+    point: tuple[int, int] | None = ...,
+    channels: Channels = ...,
+    range: float = ...,
+    label: str = ...,
+    discriminate: bool = ...,
+    report: Literal[False] = ...,
+) -> Signature: ...
+
+
+@overload
+def teach(
+    image: np.ndarray,
+    *,
+    roi: tuple[int, int, int, int] | None = ...,
+    mask: np.ndarray | None = ...,
+    point: tuple[int, int] | None = ...,
+    channels: Channels = ...,
+    range: float = ...,
+    label: str = ...,
+    discriminate: bool = ...,
+    report: Literal[True],
+) -> TeachResult: ...
+
+
 def teach(
     image: np.ndarray,
     *,
@@ -311,7 +470,9 @@ def teach(
     channels: Channels = "rgb",
     range: float = 1.0,
     label: str = "",
-) -> Signature:
+    discriminate: bool = True,
+    report: bool = False,
+) -> Signature | TeachResult:
     """Teach a signature from the pixels of an object in ``image``.
 
     Parameters
@@ -334,6 +495,15 @@ def teach(
         values widen it about its centre, smaller ones narrow it.
     label:
         The signature's name.
+    discriminate:
+        Use the pixels that are not the object (see :class:`TeachResult`)
+        as negatives: when the box learnt from the region selects more than
+        :data:`REST_OK` of them, search for the box that keeps most of the
+        region and rejects most of them (module docstring). True by default.
+    report:
+        Return a :class:`TeachResult` (the signature, the share of the region
+        and of the rest of the image it selects, the largest block against
+        the region, advice) instead of the signature alone.
 
     Exactly one of ``roi``, ``mask`` and ``point`` must be given.
 
@@ -341,7 +511,16 @@ def teach(
     -------
     Signature
         Hue and saturation from the sample (hue wraps through 0 for red),
-        value ``(30, 255)``: brightness is ignored except near black.
+        value ``(30, 255)``: brightness is ignored except near black. A
+        narrowed box (``discriminate``) may also bound value from below.
+    TeachResult
+        With ``report=True``.
+
+    Warns
+    -----
+    TeachWarning
+        Without ``report``, when the roi reaches outside the image (the part
+        inside is used); with ``report`` this is in ``notes`` instead.
 
     Raises
     ------
@@ -371,20 +550,133 @@ def teach(
         raise ParameterError(f"range must be a finite number in (0, {MAX_RANGE:g}], got {range!r}")
     if not isinstance(label, str):
         raise ParameterTypeError(f"label must be a string, got {describe(label)}")
+    for name, flag in (("discriminate", discriminate), ("report", report)):
+        if not isinstance(flag, (bool, np.bool_)):
+            raise ParameterTypeError(f"{name} must be True or False, got {describe(flag)}")
     region = sample_region(image, roi=roi, mask=mask, point=point, channels=channels)
     frame = check_frame(image, "image")
     rgb = frame[region] if channels == "rgb" else frame[region][:, ::-1]
     how = "roi" if roi is not None else "mask" if mask is not None else "point"
-    hue, saturation = _taught_box(np.ascontiguousarray(rgb), how)
-    return Signature(hue=hue, saturation=saturation, value=(HUELESS_VALUE, 255), label=label, range=float(range))
+    hue, saturation, dom_h, dom_s = _taught_box(np.ascontiguousarray(rgb), how)
+    value = (HUELESS_VALUE, 255)
+    notes: list[str] = []
+    if roi is not None:
+        x, y, w, h = _int_tuple(roi, 4, "roi", "(x, y, width, height)")
+        used = int(np.count_nonzero(region))
+        if used < w * h:
+            rows, cols = region.shape
+            notes.append(
+                f"roi (x, y, width, height) = {(x, y, w, h)} reaches outside the {cols}x{rows} image: "
+                f"taught from the {used} px inside it, not {w * h}"
+            )
+    hsv = hsv_full(frame, channels=channels)
+    negatives, negatives_are = _negatives(frame, hsv, region, how, dom_h, dom_s, channels)
+    narrowed = False
+    if negatives_are != "none" and discriminate:
+        found = _narrowed_box(hsv, region, negatives, (hue, saturation, value), dom_h)
+        if found is not None:
+            (hue, saturation, value), narrowed = found, True
+    sig = Signature(hue=hue, saturation=saturation, value=value, label=label, range=float(range))
+    if not report:
+        for note in notes:
+            warnings.warn(note, TeachWarning, stacklevel=2)
+        return sig
+    return _report(frame, sig, region, negatives, negatives_are, narrowed, tuple(notes))
+
+
+def _negatives(
+    frame: np.ndarray, hsv: np.ndarray, region: np.ndarray, how: str, dom_h: float, dom_s: float, channels: str
+) -> tuple[np.ndarray, Negatives]:
+    """The pixels the signature should not select, and which they are (see :class:`TeachResult`).
+
+    A mask or a grown point region is the object: the rest of the image is
+    not. A box drawn *inside* an object (most of its pixels of the dominant
+    colour) says nothing about the object's pixels outside it, so those are
+    left out of the negatives: the object is the region grown over similar
+    cells. A box drawn *around* an object holds background too, and its
+    outside is background.
+    """
+    if how != "roi" or _purity(hsv[region], dom_h, dom_s) < PURE_REGION:
+        negatives = ~region
+        kind: Negatives = "rest"
+    else:
+        negatives = ~(region | _grow_from(frame, region, dom_h, dom_s, channels))
+        kind = "outside object"
+    if int(np.count_nonzero(negatives)) < MIN_SAMPLE_PIXELS:
+        return negatives, "none"
+    return negatives, kind
+
+
+def _purity(region_hsv: np.ndarray, dom_h: float, dom_s: float) -> float:
+    """Share of the region's pixels of the dominant colour: hue within PURE_HUE levels, a like saturation."""
+    h, s, v = (region_hsv[:, k].astype(np.int64) for k in range(3))
+    near = np.abs((h - round(dom_h) + 128) % 256 - 128) <= PURE_HUE
+    near &= (s >= GROW_SATURATION * dom_s) & (v >= HUELESS_VALUE)
+    return float(np.count_nonzero(near)) / max(1, len(h))
+
+
+def _narrowed_box(
+    hsv: np.ndarray,
+    region: np.ndarray,
+    negatives: np.ndarray,
+    taught: tuple[tuple[int, int], tuple[int, int], tuple[int, int]],
+    dom_h: float,
+) -> tuple[tuple[int, int], tuple[int, int], tuple[int, int]] | None:
+    """A box that rejects more of the negatives than the taught one, when the taught one keeps too many."""
+    region_hsv, negatives_hsv = hsv[region], hsv[negatives]
+    kept, rest = _discriminate.box_shares(region_hsv, negatives_hsv, *taught)
+    if rest <= REST_OK:
+        return None
+    found = _discriminate.best_box(region_hsv, negatives_hsv, round(dom_h), HUELESS_SATURATION, HUELESS_VALUE)
+    if found.negatives_share >= rest or found.score <= kept - _discriminate.REST_WEIGHT * rest:
+        return None
+    return found.hue, found.saturation, found.value
+
+
+def _report(
+    frame: np.ndarray,
+    sig: Signature,
+    region: np.ndarray,
+    negatives: np.ndarray,
+    negatives_are: Negatives,
+    narrowed: bool,
+    notes: tuple[str, ...],
+) -> TeachResult:
+    from pyxy.color import classify
+    from pyxy.pipeline import Pipeline
+
+    selected = classify(frame, SignatureSet({1: sig})) == 1
+    n_region = int(np.count_nonzero(region))
+    n_neg = int(np.count_nonzero(negatives))
+    region_share = float(np.count_nonzero(selected & region)) / n_region
+    rest_share = float(np.count_nonzero(selected & negatives)) / n_neg if n_neg else 0.0
+    rows, cols = np.nonzero(region)
+    region_box = (int(rows.max()) - int(rows.min()) + 1) * (int(cols.max()) - int(cols.min()) + 1)
+    blocks = Pipeline({1: sig}, max_blocks=1).process(frame)
+    largest = None if not len(blocks) else blocks[0].width * blocks[0].height / region_box
+    result = TeachResult(
+        signature=sig,
+        region=region,
+        selected=selected,
+        region_share=region_share,
+        rest_share=rest_share,
+        largest_block_ratio=largest,
+        negatives=negatives_are,
+        narrowed=narrowed,
+        notes=notes,
+    )
+    if rest_share > REST_WARN:
+        result = replace(result, notes=(*notes, result.advice()))
+    return result
 
 
 def _hsv_rows(rgb: np.ndarray) -> np.ndarray:
     return hsv_full(np.ascontiguousarray(rgb.reshape(-1, 1, 3))).reshape(-1, 3)
 
 
-def _taught_box(rgb: np.ndarray, how: str) -> tuple[tuple[int, int], tuple[int, int]]:
-    """``(hue, saturation)`` boxes from the sample's N x 3 RGB levels (module docstring)."""
+def _taught_box(rgb: np.ndarray, how: str) -> tuple[tuple[int, int], tuple[int, int], float, float]:
+    """``(hue, saturation)`` boxes from the sample's N x 3 RGB levels (module docstring), and the
+    dominant colour's hue (0..256, fractional) and saturation."""
     where = f"the sample ({how}, {len(rgb)} px)"
     if len(rgb) < MIN_SAMPLE_PIXELS:
         raise TeachError(
@@ -429,4 +721,4 @@ def _taught_box(rgb: np.ndarray, how: str) -> tuple[tuple[int, int], tuple[int, 
         max(HUELESS_SATURATION, math.floor(s_lo - SATURATION_MARGIN - _SPREAD_MARGIN * s_spread)),
         min(255, math.ceil(s_hi + SATURATION_MARGIN + _SPREAD_MARGIN * s_spread)),
     )
-    return hue, saturation
+    return hue, saturation, dom_h % 256.0, dom_s
