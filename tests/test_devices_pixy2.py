@@ -441,18 +441,27 @@ def test_garbage_on_a_pty(pty_server: tuple[str, Pixy2Device, Pixy2Server]) -> N
 
 
 def _fill(fd: int) -> int:
-    """Write to a pty end until it takes no more (the other side stopped reading); the bytes written."""
+    """Write to a pty end until not one more byte fits (the other side stopped reading); the bytes written.
+
+    The kernel moves a pty's bytes between its buffers in the background, so
+    room can open up just after a write failed: fill until a pass after a
+    short pause takes nothing.
+    """
     blocking = os.get_blocking(fd)
     os.set_blocking(fd, False)
     total = 0
     try:
-        for size in (4096, 1):  # until not one more byte fits
-            try:
-                while True:
-                    total += os.write(fd, bytes(size))
-            except BlockingIOError:
-                pass
-        return total
+        while True:
+            before = total
+            for size in (4096, 64, 1):
+                try:
+                    while True:
+                        total += os.write(fd, bytes(size))
+                except BlockingIOError:
+                    pass
+            if total == before:
+                return total
+            time.sleep(0.02)
     finally:
         os.set_blocking(fd, blocking)
 
