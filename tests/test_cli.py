@@ -34,10 +34,11 @@ def table_rows(stdout: str) -> list[dict[str, object]]:
         if not line.strip():
             break
         parts = line.split()
-        rank, sig, *label, x, y, width, height, area = parts
+        rank, sig, *label, x, y, width, height, angle, area = parts
         rows.append({
             "rank": int(rank), "signature": int(sig), "label": " ".join(label),
-            "x": int(x), "y": int(y), "width": int(width), "height": int(height), "area": int(area),
+            "x": int(x), "y": int(y), "width": int(width), "height": int(height), "angle": int(angle),
+            "area": int(area),
         })  # fmt: skip
     return rows
 

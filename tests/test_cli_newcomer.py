@@ -12,6 +12,7 @@ import json
 import os
 import stat
 import subprocess
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -150,3 +151,116 @@ def test_firmware_params_beyond_float32_are_a_parameter_error() -> None:
     with pytest.raises(ParameterError, match="color_code_multiplier"):
         Params(color_code_multiplier=3.5e38)
     assert Params(min_brightness=0.25).min_brightness == 0.25
+
+
+# --------------------------------------------------------------------------- item 5: outputs checked first
+
+
+def test_track_video_into_a_read_only_folder_is_a_usage_error(
+    read_only_dir: Path, video: Path, sigs_json: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # Was: "internal error: PermissionError ... (hint: this is a bug in pyxy)", exit 1.
+    code = main(["track", str(video), "--signatures", str(sigs_json), "--out", str(read_only_dir / "out.avi")])
+    captured = capsys.readouterr()
+    assert code == 2
+    line = one_error_line(captured.err)
+    assert line.startswith("pyxy track: error: --out: cannot write in folder ")
+    assert "internal error" not in line
+    assert "hint:" in line
+    assert captured.out == ""  # no frame was processed
+
+
+def output_cases(folder: Path, image: Path, sigs: Path) -> list[tuple[list[str], Path]]:
+    """Every verb's output option pointed into ``folder``: (argv, the output path)."""
+    img, sig = str(image), str(sigs)
+    cases = [
+        (["demo", "--out"], "boxes.png"),
+        (["track", img, "--signatures", sig, "--out"], "boxes.png"),
+        (["teach", img, "--point", "70,75", "--out"], "sigs.json"),
+        (["teach", img, "--point", "70,75", "--out", sig, "--preview"], "seen.png"),
+        (["teach", img, "--point", "70,75", "--firmware", "--out"], "pixy.prm"),
+        (["export-c", sig, "-o"], "sigs.h"),
+        (["convert", sig], "pixy.prm"),
+        (["line-demo", "--out"], "report"),
+    ]
+    return [([*argv, str(folder / name)], folder / name) for argv, name in cases]
+
+
+def test_every_output_in_a_read_only_folder_fails_first(
+    read_only_dir: Path, image: Path, sigs_json: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    before = sigs_json.read_bytes()
+    for argv, _ in output_cases(read_only_dir, image, sigs_json):
+        assert main(argv) == 2, argv
+        captured = capsys.readouterr()
+        line = one_error_line(captured.err)
+        assert "cannot write in folder" in line, argv
+        assert captured.out == "", argv  # failed before any result was printed
+    assert sigs_json.read_bytes() == before
+    assert list(read_only_dir.iterdir()) == []
+
+
+def test_every_output_in_a_missing_folder_fails_first(
+    tmp_path: Path, image: Path, sigs_json: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    for argv, _ in output_cases(tmp_path / "no" / "such", image, sigs_json):
+        assert main(argv) == 2, argv
+        assert "does not exist" in one_error_line(capsys.readouterr().err), argv
+
+
+def test_an_output_that_is_a_pipe_is_refused(
+    tmp_path: Path, image: Path, sigs_json: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # pyxy replaces files by renaming a temporary onto them: never onto a FIFO or a device.
+    folder = tmp_path / "pipes"
+    folder.mkdir()
+    for argv, path in output_cases(folder, image, sigs_json):
+        if argv[0] == "line-demo":
+            continue
+        os.mkfifo(path)
+        assert main(argv) == 2, argv
+        assert "is not a regular file" in one_error_line(capsys.readouterr().err), argv
+        path.unlink()
+
+
+def test_line_demo_interrupted_leaves_no_folder_and_a_clean_error_line(tmp_path: Path) -> None:
+    # Was: an empty folder left behind, and "error: interrupted" stuck onto the progress line.
+    import pty
+    import select
+    import signal
+    import time
+
+    out = tmp_path / "report"
+    master, slave = pty.openpty()
+    process = subprocess.Popen(
+        [sys.executable, "-m", "pyxy", "line-demo", "--out", str(out), "--seeds", "1"],
+        stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=slave, cwd=tmp_path,
+    )  # fmt: skip
+    os.close(slave)
+    seen = b""
+    deadline = time.monotonic() + 120
+    try:
+        while b"simulating" not in seen and time.monotonic() < deadline:
+            if select.select([master], [], [], 1.0)[0]:
+                seen += os.read(master, 4096)
+        assert b"simulating" in seen, seen
+        process.send_signal(signal.SIGINT)
+        assert process.wait(timeout=120) == 130
+        while select.select([master], [], [], 0.5)[0]:
+            try:
+                chunk = os.read(master, 4096)
+            except OSError:
+                break
+            if not chunk:
+                break
+            seen += chunk
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+        os.close(master)
+    text = seen.decode()
+    assert "Traceback" not in text
+    # On the terminal the error line starts at column 0: the progress line was cleared first.
+    assert "\r\x1b[Kpyxy line-demo: error: interrupted" in text
+    assert not out.exists()

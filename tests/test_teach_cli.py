@@ -321,7 +321,7 @@ def test_track_video_table_out_and_frames(
     assert main(args) == 0
     captured = capsys.readouterr()
     lines = captured.out.splitlines()
-    assert lines[0].split() == ["frame", "#", "sig", "label", "x", "y", "width", "height", "area"]
+    assert lines[0].split() == ["frame", "#", "sig", "label", "x", "y", "width", "height", "angle", "area"]
     assert sorted({int(line.split()[0]) for line in lines[1:]}) == [0, 1, 2, 3, 4]
     assert re.search(r"clip\.avi: 5 frames, 2\.00 blocks per frame \(10 in all\)", captured.err)
     assert f"wrote {out}" in captured.err

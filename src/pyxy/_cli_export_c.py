@@ -2,7 +2,10 @@
 
 Data flow::
 
-    SIGNATURES (pyxy JSON) --load_signatures--> SignatureSet
+    -o/--out PATH --check_out_file--> refused before anything is read (unwritable, a folder, ...)
+    SIGNATURES (pyxy JSON, or a PixyMon .prm: the content decides) --load_signatures-->
+        SignatureSet (a .prm converted by pyxy.firmware.to_hs_signature, a note on stderr:
+        the C kernel is pyxy's HS pipeline)
         --pyxy.export_c.c_header--> header text
         --> -o/--out PATH: written atomically (temporary file, then rename)
             or stdout when no path is given
@@ -16,14 +19,17 @@ import argparse
 import os
 
 from pyxy._atomic import write_atomic
-from pyxy.cli import Console, UsageError, load_signatures, verb
+from pyxy.cli import Console, UsageError, check_out_file, load_signatures, verb
 from pyxy.export_c import c_header
 
 __all__ = ["export_c_verb"]
 
 
 def _export_c_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("signatures", metavar="SIGNATURES", help="signature set file (pyxy JSON)")
+    parser.add_argument(
+        "signatures", metavar="SIGNATURES",
+        help="signature set file: pyxy JSON, or a PixyMon .prm (converted to pyxy's HS signatures, with a note)",
+    )  # fmt: skip
     parser.add_argument(
         "-o", "--out", metavar="PATH", default=None,
         help="where to write the header (default: stdout); e.g. pyxy_signatures.h",
@@ -46,8 +52,10 @@ def _export_c_arguments(parser: argparse.ArgumentParser) -> None:
 )
 def export_c_verb(args: argparse.Namespace, console: Console) -> int:
     """The ``export-c`` verb."""
-    sigs = load_signatures(args.signatures, argument="SIGNATURES")
     out = args.out
+    if out is not None:
+        check_out_file(out, "--out", "pyxy_signatures.h")
+    sigs = load_signatures(args.signatures, argument="SIGNATURES", console=console)
     source = os.path.basename(args.signatures)
     command = f"pyxy export-c {source}" + (f" -o {os.path.basename(out)}" if out else "")
     text = c_header(sigs, source=source, command=command)
@@ -57,11 +65,6 @@ def export_c_verb(args: argparse.Namespace, console: Console) -> int:
             raise UsageError("--json", "needs -o/--out: without it stdout carries the header", "add -o FILE.h")
         console.result(text.rstrip("\n"))  # result() ends the line
         return 0
-    if os.path.isdir(out):
-        raise UsageError("--out", f"{out!r} is a directory", f"give a file name, e.g. {os.path.join(out, 'x.h')}")
-    folder = os.path.dirname(os.path.abspath(out))
-    if not os.path.isdir(folder):
-        raise UsageError("--out", f"folder {folder!r} does not exist", "create it first, or write somewhere else")
     try:
         write_atomic(out, text.encode("ascii"))
     except OSError as exc:

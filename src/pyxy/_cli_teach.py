@@ -4,16 +4,19 @@ Data flow::
 
     IMAGE --read_image--> RGB frame
     --roi X,Y,W,H | --point X,Y --pyxy.teach.teach--> Signature (label, range)
-    --out FILE --SignatureSet.load (a new set if the file is missing)
-        --slot N = the signature, enabled--> SignatureSet.save (atomic)
+    --out FILE --check_out_file (before anything else: a writable folder, not a folder)
+        --SignatureSet.load (a new set if the file is missing; a PixyMon .prm, by its
+          content, is refused: --firmware teaches into one)
+        --slot N = the signature, enabled; --color-code / --no-color-code marks it
+          a colour-code signature or not--> SignatureSet.save (atomic)
     frame --classify with the new signature--> share of the image selected,
         Pipeline --> blocks found                 --> stdout (text or --json)
     --preview PATH --> the image, dimmed to grey where the signature selects
         nothing, with the sample region outlined   --> PNG (atomic)
 
 Re-teaching a slot keeps its label unless ``--label`` gives a new one, and
-keeps its colour-code flag; the slot is enabled, because teaching it means
-it is wanted.
+keeps its colour-code flag unless ``--color-code`` or ``--no-color-code``
+says otherwise; the slot is enabled, because teaching it means it is wanted.
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ from pyxy.cli import (
     add_rules_option,
     check_out_file,
     check_out_path,
+    file_signature_format,
     read_image,
     verb,
     write_image,
@@ -113,6 +117,12 @@ def _teach_arguments(parser: argparse.ArgumentParser) -> None:
         help="Pixy's signature range: 1.0 as taught (default), larger finds more, smaller less",
     )  # fmt: skip
     parser.add_argument(
+        "--color-code", action=argparse.BooleanOptionalAction, default=None,
+        help="mark the slot as a colour-code signature (its patches next to other colour-code patches are "
+        "reported as one block, numbered in octal, with an angle: 'pyxy track --color-codes'); "
+        "--no-color-code unmarks it (default: keep the slot's)",
+    )  # fmt: skip
+    parser.add_argument(
         "--preview", metavar="PATH", default=None,
         help="also write the image with the selected pixels in colour and the rest dimmed to grey (.png, ...)",
     )  # fmt: skip
@@ -122,6 +132,12 @@ def _teach_arguments(parser: argparse.ArgumentParser) -> None:
 def _load_or_new(path: str) -> tuple[SignatureSet, bool]:
     """The set in ``path`` and True, or an empty set and False when the file does not exist."""
     check_out_file(path, "--out", "sigs.json")
+    if os.path.isfile(path) and file_signature_format(path, "--out") == "prm":
+        raise UsageError(
+            "--out",
+            f"{path!r} is a PixyMon .prm (XML), not a pyxy JSON signature file",
+            "add --firmware to teach into it as Pixy does, or give a .json file ('pyxy convert' makes one from it)",
+        )
     try:
         return SignatureSet.load(path), True
     except FileNotFoundError:
@@ -184,6 +200,7 @@ def _describe(sig: Signature) -> str:
         "pyxy teach ball.png --roi 140,80,40,40 --signature 2 --label ball --out sigs.json",
         "pyxy teach desk.jpg --point 320,240 --range 1.5 --out sigs.json --preview selected.png",
         "pyxy teach ball.png --point 160,100 --out sigs.json --json",
+        "pyxy teach tag.png --roi 10,10,20,20 --signature 1 --color-code --out tags.json",
     ),
     arguments=_teach_arguments,
 )
@@ -210,7 +227,8 @@ def teach_verb(args: argparse.Namespace, console: Console) -> int:
         raise UsageError(
             f"{flag} {shown}", str(exc), f"the image is {cols}x{rows} px; choose a region on a coloured object"
         ) from None
-    if old is not None and old.color_code:
+    color_code = args.color_code if args.color_code is not None else (old is not None and old.color_code)
+    if color_code:
         sig = replace(sig, color_code=True)
     sigs[slot] = sig
     sigs.enable(slot)
@@ -226,7 +244,8 @@ def teach_verb(args: argparse.Namespace, console: Console) -> int:
     selected = classify(frame, single) == slot
     n_selected = int(np.count_nonzero(selected))
     n_sample = int(np.count_nonzero(region))
-    blocks = Pipeline(single, max_blocks=None, rules=args.rules).process(frame)
+    # color_codes="disabled": a colour-code signature alone still shows its patches as blocks
+    blocks = Pipeline(single, max_blocks=None, rules=args.rules, color_codes="disabled").process(frame)
     if args.preview is not None:
         write_image(args.preview, highlight(frame, selected, region), "--preview")
 

@@ -2,23 +2,33 @@
 
 Data flow::
 
+    --out PATH --check_out_file--> refused before anything is opened (a folder, a
+        missing or unwritable folder, a device or pipe)
     INPUT --_open_source--> frames
         image path  --read_image-------------> one RGB frame
         video path  --cv2.VideoCapture-------> BGR frames (count and fps from the file)
         camera "0"  --cv2.VideoCapture(0)----> BGR frames until --frames or Ctrl-C
-    --signatures FILE --load_signatures--> Pipeline(channels = the frames' order, --rules:
-        pixy (default) Pixy's block rules after the exact blobs, or exact)
-    per frame: Pipeline.process (timed) --> Blocks
-        (--tracking: Tracker(pipeline).process instead, timed with the tracker:
-         every block gets Pixy2's tracking index and age)
-        --> stdout: a table (one row per block, with its frame for videos)
+    --signatures FILE --read_signature_file (the content decides the format)-->
+        pyxy JSON    --> Pipeline(channels = the frames' order, --rules: pixy (default)
+                         Pixy's block rules after the exact blobs, or exact;
+                         --color-codes MODE, --color-code-distance PX)
+        PixyMon .prm --> pyxy.firmware.Pipeline with the file's parameters (--color-codes
+                         replaces its "Color code mode"): what the camera would report,
+                         blocks in Pixy's 320x200 frame; a note on stderr says so
+        (make_processor; a warning names a slot a lower one shadows)
+    per frame: the processor (timed) --> Blocks
+        (--tracking: then Tracker.update, timed with the tracker: every block
+         gets Pixy2's tracking index and age)
+        --> stdout: a table (one row per block, with its frame for videos; colour
+                    codes as "83 (0o123)" with their angle, as decode shows them)
                     or --json: a "frame" record, then one "block" record per block
-                    (--tracking: with index and age)
-        --> --out: the frame with boxes drawn (draw_blocks); --tracking adds
-                   each object's trail (its last _TRAIL_FRAMES centres) and index
+                    (with angle and the code in octal; --tracking: with index and age)
+        --> --out: the frame with boxes drawn (draw_blocks; Pixy-frame blocks scaled
+                   onto the image); --tracking adds each object's trail (its last
+                   _TRAIL_FRAMES centres) and index
                    image: write_image (atomic)
-                   video: cv2.VideoWriter into a temporary file in the same
-                          folder, renamed onto --out at the end
+                   video: cv2.VideoWriter into a pyxy._atomic.AtomicTemporary in the
+                          same folder, renamed onto --out at the end
         --> stderr: a progress line when stderr is a terminal (video files and cameras)
     end --> summary on stderr (frames, blocks per frame, time per frame against
             Pixy's 20 ms budget), and a "summary" record with --json
@@ -47,14 +57,23 @@ from pyxy._atomic import AtomicTemporary
 from pyxy.cli import (
     PIXY_FRAME_BUDGET_US,
     Console,
+    SignatureFile,
     UsageError,
     _block_record,
+    add_color_code_options,
     add_pipeline_options,
+    block_colour,
+    check_out_file,
     check_out_path,
     draw_blocks,
+    firmware_note,
     format_time_us,
-    load_signatures,
+    is_color_code,
+    make_processor,
     read_image,
+    read_signature_file,
+    scale_blocks,
+    signature_text,
     verb,
 )
 
@@ -83,7 +102,8 @@ def _track_arguments(parser: argparse.ArgumentParser) -> None:
     )  # fmt: skip
     parser.add_argument(
         "--signatures", metavar="FILE", required=True,
-        help="signature set file (pyxy JSON, format 'pyxy-signatures'), e.g. written by 'pyxy teach'",
+        help="signature set file, told apart by content: pyxy JSON (from 'pyxy teach'), or a PixyMon .prm "
+        "(from PixyMon or 'pyxy teach --firmware'), which runs Pixy's firmware pipeline on each frame",
     )  # fmt: skip
     parser.add_argument(
         "--out", metavar="PATH", default=None,
@@ -100,6 +120,7 @@ def _track_arguments(parser: argparse.ArgumentParser) -> None:
         "age (frames seen, up to 255), and draw trails in the --out video",
     )  # fmt: skip
     add_pipeline_options(parser, max_blocks=100)
+    add_color_code_options(parser)
 
 
 def _frames(text: str) -> int:
@@ -258,15 +279,11 @@ class _VideoOut:
 
 
 def _check_out(path: str, kind: str) -> None:
+    """What --out must be for this kind of input (the folder was checked before the input was opened)."""
     ext = os.path.splitext(path)[1].lower()
     if kind == "image":
         check_out_path(path)
         return
-    if os.path.isdir(path):
-        raise UsageError("--out", f"{path!r} is a directory", f"give a file name, e.g. {os.path.join(path, 'out.avi')}")
-    folder = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(folder):
-        raise UsageError("--out", f"folder {folder!r} does not exist", "create it first, or write somewhere else")
     if ext not in VIDEO_CODECS:
         raise UsageError(
             "--out", f"a {kind} needs a video file to write, got {path!r}", f"use one of {', '.join(VIDEO_CODECS)}"
@@ -309,17 +326,22 @@ class _Progress:
 
 
 def _row_header(tracking: bool = False) -> str:
-    head = f"{'frame':>6} {'#':>3} {'sig':>4} {'label':<10} {'x':>5} {'y':>5} {'width':>6} {'height':>6} {'area':>8}"
+    head = (
+        f"{'frame':>6} {'#':>3} {'sig':>10} {'label':<10} {'x':>5} {'y':>5} {'width':>6} {'height':>6} "
+        f"{'angle':>5} {'area':>8}"
+    )
     return head + (f" {'index':>5} {'age':>4}" if tracking else "")
 
 
-def _rows(index: int, blocks: Blocks, sigs: SignatureSet, tracking: bool = False) -> list[str]:
+def _rows(index: int, blocks: Blocks, sigs: SignatureSet | SignatureFile, tracking: bool = False) -> list[str]:
+    """Table rows: a colour code's signature in octal too (``83 (0o123)``, as ``decode`` shows it), and its angle."""
     lines = []
     for rank, b in enumerate(blocks, 1):
-        label = sigs.label(b.signature) if b.signature in sigs else ""
+        label = sigs.label(b.signature) if not is_color_code(b.signature) and b.signature in sigs else ""
         area = "" if b.area is None else str(b.area)
         line = (
-            f"{index:>6} {rank:>3} {b.signature:>4} {label:<10} {b.x:>5} {b.y:>5} {b.width:>6} {b.height:>6} {area:>8}"
+            f"{index:>6} {rank:>3} {signature_text(b.signature):>10} {label:<10} {b.x:>5} {b.y:>5} {b.width:>6} "
+            f"{b.height:>6} {b.angle:>5} {area:>8}"
         )
         if tracking:
             line += f" {'' if b.index is None else b.index:>5} {'' if b.age is None else b.age:>4}"
@@ -330,7 +352,7 @@ def _rows(index: int, blocks: Blocks, sigs: SignatureSet, tracking: bool = False
 def _draw_tracking(
     rgb: np.ndarray,
     blocks: Blocks,
-    sigs: SignatureSet,
+    sigs: SignatureSet | SignatureFile,
     trails: dict[int, list[tuple[int, int]]],
     remembered: set[int],
 ) -> np.ndarray:
@@ -342,8 +364,6 @@ def _draw_tracking(
     """
     import cv2
 
-    from pyxy.cli import signature_colour
-
     for gone in set(trails) - remembered:
         del trails[gone]
     for b in blocks:
@@ -354,7 +374,7 @@ def _draw_tracking(
     scale = max(1, round(min(out.shape[:2]) / 400))
     font, font_scale = cv2.FONT_HERSHEY_SIMPLEX, 0.4 * scale
     tracked = [b for b in blocks if b.index is not None]
-    colours = [signature_colour(sigs, b.signature) if b.signature in sigs else (255, 255, 255) for b in tracked]
+    colours = [block_colour(sigs, b.signature) for b in tracked]
     for b, colour in zip(tracked, colours, strict=True):  # trails first, under the boxes and labels
         points = np.array(trails[b.index], np.int32).reshape(-1, 1, 2)  # type: ignore[index]
         cv2.polylines(out, [points], False, (0, 0, 0), 3 * scale, cv2.LINE_AA)
@@ -376,7 +396,9 @@ def _draw_tracking(
         "Run pyxy's Pixy pipeline with a signature set (from 'pyxy teach') on an image, every frame of a video "
         "file, or a camera (an index such as 0). Blocks are printed as a table, largest first per frame, or as "
         "JSON lines with --json; --out writes the input with the blocks drawn (an image, or a video). A summary "
-        "on stderr gives frames, blocks per frame and the time per frame against Pixy's 20 ms budget."
+        "on stderr gives frames, blocks per frame and the time per frame against Pixy's 20 ms budget. A PixyMon "
+        ".prm as --signatures runs Pixy's firmware pipeline instead (blocks in Pixy's 320x200 frame). Colour codes "
+        "(signatures taught with --color-code) are shown in octal with their angle."
     ),
     examples=(
         "pyxy track desk.png --signatures sigs.json",
@@ -385,6 +407,8 @@ def _draw_tracking(
         "pyxy track 0 --signatures sigs.json --frames 300 --out camera.avi",
         "pyxy track clip.avi --signatures sigs.json --tracking --out trails.avi",
         "pyxy track desk.png --signatures sigs.json --rules exact",
+        "pyxy track desk.png --signatures pixy.prm",
+        "pyxy track tags.mp4 --signatures tags.json --color-codes only --out tags.avi",
     ),
     arguments=_track_arguments,
 )
@@ -392,10 +416,11 @@ def track_verb(args: argparse.Namespace, console: Console) -> int:
     """The ``track`` verb (see the module docstring)."""
     import cv2
 
-    from pyxy.pipeline import Pipeline
     from pyxy.tracker import Tracker
 
-    sigs = load_signatures(args.signatures)
+    if args.out is not None:  # before the input is opened: a camera may take seconds
+        check_out_file(args.out, "--out", "out.avi")
+    sigs = read_signature_file(args.signatures, console=console)
     source = _open_source(args.input, args.frames)
     video_out: _VideoOut | None = None
     try:
@@ -403,23 +428,28 @@ def track_verb(args: argparse.Namespace, console: Console) -> int:
             _check_out(args.out, source.kind)
             if source.kind != "image":
                 video_out = _VideoOut(args.out, source.fps, (source.width, source.height))
-        pipeline = Pipeline(
-            sigs,
-            channels=source.channels,
-            min_run=args.min_run,
-            min_area=args.min_area,
-            max_blocks=args.max_blocks,
-            rules=args.rules,
-        )
+        if sigs.format == "prm":
+            firmware_note(console, sigs)
+        processor = make_processor(sigs, args, channels=source.channels, max_blocks=args.max_blocks)
+        block_frame = processor.frame_size or (source.width, source.height)
         tracking: bool = args.tracking
-        tracker = Tracker(pipeline)
-        process = tracker.process if tracking else pipeline.process
+        tracker = Tracker(None, frame_size=block_frame)
+
+        def process(frame: np.ndarray) -> Blocks:
+            blocks = processor.process(frame)
+            return tracker.update(blocks) if tracking else blocks
+
+        def for_drawing(blocks: Blocks) -> Blocks:  # blocks in Pixy's frame are drawn where they are in the image
+            if processor.frame_size is None:
+                return blocks
+            return scale_blocks(blocks, processor.frame_size, (source.width, source.height))
+
         trails: dict[int, list[tuple[int, int]]] = {}
         indices: set[int] = set()
         console.detail(
             f"{source.kind} {source.name}: {source.width}x{source.height} px"
             + (f", {source.total} frames" if source.total and source.kind == "video" else "")
-            + f"; signatures {', '.join(f'{slot} {sigs.label(slot)}' for slot, _ in sigs.enabled_items())}"
+            + f"; signatures {sigs.summary()}; {processor.description}"
         )
         progress = _Progress(
             enabled=source.kind != "image" and not console.quiet and sys.stderr.isatty(), total=source.total
@@ -430,7 +460,7 @@ def track_verb(args: argparse.Namespace, console: Console) -> int:
             raise UsageError("INPUT", f"no frame could be read from {source.name}", "check that the file plays")
         # Warm-up, untimed in the figures: the first call loads (or compiles) the numba kernels.
         t0 = time.perf_counter_ns()
-        pipeline.process(first)
+        processor.first(first, console)
         console.detail(f"first frame {format_time_us((time.perf_counter_ns() - t0) / 1000)} (loads the kernels)")
         times_us: list[float] = []
         block_counts: list[int] = []
@@ -454,7 +484,6 @@ def track_verb(args: argparse.Namespace, console: Console) -> int:
                     for rank, b in enumerate(blocks, 1):
                         record = _block_record(rank, b, sigs)
                         record["frame"] = index
-                        record["angle"] = b.angle
                         if tracking:
                             record["index"], record["age"] = b.index, b.age
                         console.record(record)
@@ -466,9 +495,10 @@ def track_verb(args: argparse.Namespace, console: Console) -> int:
                 if video_out is not None:
                     rgb = cv2.cvtColor(frame, cv2.COLOR_BGR2RGB)
                     if tracking:
-                        drawn = _draw_tracking(rgb, blocks, sigs, trails, {t.index for t in tracker.tracks})
+                        remembered = {t.index for t in tracker.tracks}
+                        drawn = _draw_tracking(rgb, for_drawing(blocks), sigs, trails, remembered)
                     else:
-                        drawn = draw_blocks(rgb, blocks, sigs)
+                        drawn = draw_blocks(rgb, for_drawing(blocks), sigs)
                     video_out.write(cv2.cvtColor(drawn, cv2.COLOR_RGB2BGR))
                 last, last_frame = blocks, frame
                 progress.update(index + 1)
@@ -489,9 +519,10 @@ def track_verb(args: argparse.Namespace, console: Console) -> int:
                 from pyxy.cli import write_image
 
                 if tracking:
-                    drawn = _draw_tracking(last_frame, last, sigs, trails, {t.index for t in tracker.tracks})
+                    remembered = {t.index for t in tracker.tracks}
+                    drawn = _draw_tracking(last_frame, for_drawing(last), sigs, trails, remembered)
                 else:
-                    drawn = draw_blocks(last_frame, last, sigs)
+                    drawn = draw_blocks(last_frame, for_drawing(last), sigs)
                 write_image(args.out, drawn)
         if video_out is not None:
             video_out.commit()
@@ -510,7 +541,9 @@ def track_verb(args: argparse.Namespace, console: Console) -> int:
     stopped = " (stopped by Ctrl-C)" if interrupted else ""
     # Ctrl-C is how a camera stream ends; on a video file it means the file was not finished.
     code = 130 if interrupted and source.kind == "video" else 0
-    stage = "pipeline and tracker" if args.tracking else "pipeline"
+    stage = ("firmware pipeline" if processor.engine == "firmware" else "pipeline") + (
+        " and tracker" if args.tracking else ""
+    )
     tracked = f", {len(indices)} tracking indices" if args.tracking else ""
     console.info(
         f"{source.name}: {frames} frame{'s' if frames != 1 else ''}{stopped}, {per_frame:.2f} blocks per frame "
@@ -525,7 +558,8 @@ def track_verb(args: argparse.Namespace, console: Console) -> int:
         console.record({
             "type": "summary", "verb": "track", "input": source.name, "kind": source.kind,
             "width": source.width, "height": source.height, "frames": frames, "interrupted": interrupted,
-            "rules": args.rules,
+            "rules": args.rules, "color_codes": args.color_codes,
+            "signatures_format": sigs.format, "engine": processor.engine, "block_frame": list(block_frame),
             "blocks": total_blocks, "blocks_per_frame": round(per_frame, 3),
             "frame_us_median": round(median_us, 1), "frame_us_mean": round(statistics.fmean(times_us), 1),
             "wall_ms_per_frame": round(wall_s / frames * 1000, 3), "pixy_budget_us": PIXY_FRAME_BUDGET_US,

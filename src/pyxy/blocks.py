@@ -229,11 +229,23 @@ class Blocks(Sequence[Block]):
         return f"Blocks([{self[0]!r}, ... {len(self)} blocks])"
 
     def table(self, labels: Any = None) -> str:
-        """A fixed-width text table of the blocks, for people."""
-        head = f"{'#':>3} {'sig':>4} {'label':<10} {'x':>5} {'y':>5} {'width':>6} {'height':>6} {'area':>8}"
+        """A fixed-width text table of the blocks, for people.
+
+        ``labels``, when given, names signatures (anything with
+        ``label(slot)``, such as a :class:`~pyxy.SignatureSet`). A colour
+        code's signature is shown with its octal digits, ``83 (0o123)``,
+        and its angle in degrees.
+        """
+        head = (
+            f"{'#':>3} {'sig':>10} {'label':<10} {'x':>5} {'y':>5} {'width':>6} {'height':>6} {'angle':>5} {'area':>8}"
+        )
         lines = [head]
         for n, b in enumerate(self, 1):
-            label = labels.label(b.signature) if labels is not None and b.signature <= 7 else ""
+            code = b.signature > 7
+            label = labels.label(b.signature) if labels is not None and not code else ""
+            sig = f"{b.signature} ({b.signature:#o})" if code else str(b.signature)
             area = "" if b.area is None else str(b.area)
-            lines.append(f"{n:>3} {b.signature:>4} {label:<10} {b.x:>5} {b.y:>5} {b.width:>6} {b.height:>6} {area:>8}")
+            lines.append(
+                f"{n:>3} {sig:>10} {label:<10} {b.x:>5} {b.y:>5} {b.width:>6} {b.height:>6} {b.angle:>5} {area:>8}"
+            )
         return "\n".join(lines)

@@ -38,7 +38,7 @@ import traceback
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from importlib import resources
-from typing import TYPE_CHECKING, Any, NoReturn
+from typing import TYPE_CHECKING, Any, Literal, NoReturn
 
 import numpy as np
 
@@ -47,21 +47,37 @@ from pyxy.errors import PyxyError
 
 if TYPE_CHECKING:
     from pyxy.blocks import Block, Blocks
-    from pyxy.signatures import SignatureSet
+    from pyxy.firmware.prm import PrmFile
+    from pyxy.signatures import Signature, SignatureSet
 
 __all__ = [
     "PIXY_FRAME_BUDGET_US",
     "PIXY_RESOLUTION",
     "VERBS",
     "Console",
+    "FrameProcessor",
+    "SignatureFile",
+    "SignatureFormat",
     "UsageError",
     "Verb",
+    "add_color_code_options",
     "add_pipeline_options",
     "add_rules_option",
     "build_parser",
     "check_out_file",
+    "check_out_folder",
+    "check_out_path",
+    "draw_blocks",
+    "file_signature_format",
+    "hs_from_prm",
+    "load_signatures",
     "main",
+    "make_processor",
     "read_image",
+    "read_signature_file",
+    "shadowed_slots",
+    "signature_format",
+    "signature_text",
     "verb",
     "write_image",
 ]
@@ -126,6 +142,33 @@ class Console:
         self.quiet = quiet
         self.verbose = verbose
         self.json = json
+        self._status_shown = False
+
+    @property
+    def live(self) -> bool:
+        """Whether :meth:`status` lines are shown: stderr is a terminal and not ``--quiet``."""
+        try:
+            return not self.quiet and sys.stderr.isatty()
+        except (AttributeError, ValueError):  # replaced or closed stderr
+            return False
+
+    def status(self, text: str) -> None:
+        """A transient line on stderr, redrawn in place (progress, "compiling..."); only when :attr:`live`.
+
+        Any other message first clears it, so nothing is printed stuck onto it.
+        """
+        if not self.live:
+            return
+        self._status_shown = True  # first: a Ctrl-C during the write below must still clear the line
+        sys.stderr.write(f"\r\x1b[K{text}")
+        sys.stderr.flush()
+
+    def end_status(self) -> None:
+        """Clear the :meth:`status` line, if one is shown."""
+        if self._status_shown:
+            self._status_shown = False
+            sys.stderr.write("\r\x1b[K")
+            sys.stderr.flush()
 
     def result(self, text: str = "") -> None:
         """Write a line of results for people to stdout."""
@@ -138,19 +181,23 @@ class Console:
     def info(self, text: str) -> None:
         """A message on stderr, unless ``--quiet``."""
         if not self.quiet:
+            self.end_status()
             sys.stderr.write(text + "\n")
 
     def detail(self, text: str) -> None:
         """A message on stderr only with ``--verbose``."""
         if self.verbose:
+            self.end_status()
             sys.stderr.write(text + "\n")
 
     def warn(self, text: str) -> None:
         """A warning on stderr (shown even with ``--quiet``)."""
+        self.end_status()
         sys.stderr.write(f"{self.prog}: warning: {text}\n")
 
     def error(self, text: str) -> None:
         """An error on stderr: one line."""
+        self.end_status()
         sys.stderr.write(f"{self.prog}: error: {text}\n")
 
 
@@ -348,6 +395,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _report(console: Console, text: str, exc: BaseException, hint: str | None = None) -> None:
+    console.end_status()
     if console.verbose:
         traceback.print_exception(exc, file=sys.stderr)
     first, _, _ = text.partition("\n")
@@ -500,12 +548,52 @@ def _encode_image(path: str, bgr: np.ndarray, argument: str) -> bytes:
 
 
 def check_out_file(path: str, argument: str = "--out", example: str = "out.png") -> None:
-    """Fail early if ``path`` is a directory or its folder does not exist (``example`` names a file in the hint)."""
+    """Fail early, before any work, if ``path`` cannot be written as a file (``example`` names a file in the hint).
+
+    Refused: a folder; something that exists but is not a regular file (a
+    device, a pipe: pyxy replaces files by renaming); a folder that does not
+    exist, or that this user cannot create files in (permissions, a
+    read-only filesystem). Symlinks are followed, as the writers follow them.
+    """
     if os.path.isdir(path):
         raise UsageError(argument, f"{path!r} is a directory", f"give a file name, e.g. {os.path.join(path, example)}")
-    folder = os.path.dirname(os.path.abspath(path))
+    if os.path.exists(path) and not os.path.isfile(path):
+        raise UsageError(
+            argument, f"{path!r} exists and is not a regular file (a device or a pipe?)", "give a file name"
+        )
+    folder = os.path.dirname(os.path.realpath(path))
     if not os.path.isdir(folder):
         raise UsageError(argument, f"folder {folder!r} does not exist", "create it first, or write somewhere else")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise UsageError(
+            argument,
+            f"cannot write in folder {folder!r} (permission denied or a read-only filesystem)",
+            "check the folder's permissions, or write somewhere else",
+        )
+
+
+def check_out_folder(path: str, argument: str = "--out") -> bool:
+    """Fail early if the folder ``path`` cannot be written in or created; True when it exists already.
+
+    Nothing is created: a verb makes the folder when it has something to put
+    in it (see :func:`pyxy.line._cli` for one that removes it again when
+    interrupted before anything was written).
+    """
+    if os.path.exists(path) and not os.path.isdir(path):
+        raise UsageError(argument, f"{path!r} exists and is not a folder", "give a folder name")
+    if os.path.isdir(path):
+        where = os.path.realpath(path)
+    else:
+        where = os.path.dirname(os.path.realpath(path))
+        if not os.path.isdir(where):
+            raise UsageError(argument, f"folder {where!r} does not exist", "create it first, or write somewhere else")
+    if not os.access(where, os.W_OK | os.X_OK):
+        raise UsageError(
+            argument,
+            f"cannot write in folder {where!r} (permission denied or a read-only filesystem)",
+            "check the folder's permissions, or write somewhere else",
+        )
+    return os.path.isdir(path)
 
 
 def check_out_path(path: str, argument: str = "--out") -> None:
@@ -532,28 +620,433 @@ def write_image(path: str, rgb: np.ndarray, argument: str = "--out") -> None:
         ) from None
 
 
-def load_signatures(path: str | None, argument: str = "--signatures") -> SignatureSet:
-    """The signature set in ``path``, or the bundled astronaut set when ``path`` is None."""
-    from pyxy import sample
-    from pyxy.errors import SignatureError
-    from pyxy.signatures import SignatureSet
+# --------------------------------------------------------------------------- signature files in both formats
 
-    if path is None:
-        return sample.astronaut_signatures()
+#: The two signature file formats: pyxy's JSON (HS signatures) and PixyMon's ``.prm`` (firmware (u, v) signatures).
+SignatureFormat = Literal["json", "prm"]
+_SNIFF_BYTES = 65536
+
+
+def signature_format(data: bytes) -> SignatureFormat | None:
+    """The format of a signature file from its first bytes: ``"prm"`` for XML, ``"json"`` for JSON, else None.
+
+    The content decides, never the extension: a PixyMon file saved as
+    ``x.json`` is still a ``.prm``. A byte-order mark and leading white
+    space are skipped.
+
+    >>> signature_format(b'<?xml version="1.0"?><Pixy_parameters/>'), signature_format(b' {"format": 1}')
+    ('prm', 'json')
+    """
+    text = data[:_SNIFF_BYTES].removeprefix(b"\xef\xbb\xbf").lstrip(b" \t\r\n")
+    if text.startswith(b"<"):
+        return "prm"
+    if text.startswith((b"{", b"[")):
+        return "json"
+    return None
+
+
+def file_signature_format(
+    path: str, argument: str = "--signatures", kind: str = "a signature file (.json or .prm)"
+) -> SignatureFormat | None:
+    """The format of the file at ``path`` by its content (see :func:`signature_format`).
+
+    Raises
+    ------
+    UsageError
+        The file is missing, a folder or unreadable (``kind`` names what to give in the hint).
+    """
     try:
-        sigs = SignatureSet.load(path)
+        with open(path, "rb") as fh:
+            head = fh.read(_SNIFF_BYTES)
     except FileNotFoundError:
         raise UsageError(argument, f"no such file: {path!r}", "check the path and the current directory") from None
     except IsADirectoryError:
-        raise UsageError(argument, f"{path!r} is a directory", "give the path of a signature file (.json)") from None
+        raise UsageError(argument, f"{path!r} is a directory", f"give the path of {kind}") from None
+    except PermissionError:
+        raise UsageError(argument, f"permission denied reading {path!r}", "check the file's permissions") from None
+    except OSError as exc:
+        raise UsageError(argument, f"cannot read {path!r}: {exc.strerror or exc}", None) from None
+    return signature_format(head)
+
+
+@dataclass(frozen=True)
+class SignatureFile:
+    """What a ``--signatures`` file held: pyxy HS signatures (JSON) or a PixyMon ``.prm``'s firmware signatures.
+
+    Attributes
+    ----------
+    path:
+        The file, or ``None`` for the bundled astronaut set.
+    format:
+        ``"json"`` or ``"prm"``, from the content (:func:`signature_format`).
+    hs:
+        The :class:`~pyxy.SignatureSet` of a JSON file, else ``None``.
+    prm:
+        The :class:`~pyxy.firmware.PrmFile` of a ``.prm``, else ``None``.
+    """
+
+    path: str | None
+    format: SignatureFormat
+    hs: SignatureSet | None = None
+    prm: PrmFile | None = None
+
+    @property
+    def name(self) -> str:
+        """The file's name for messages."""
+        return self.path if self.path is not None else "astronaut.json (bundled)"
+
+    def slots(self) -> list[int]:
+        """The slots in use: enabled HS signatures, or set firmware signatures."""
+        if self.hs is not None:
+            return [slot for slot, _ in self.hs.enabled_items()]
+        assert self.prm is not None
+        return [i + 1 for i, sig in enumerate(self.prm.signatures) if sig.is_set]
+
+    def __contains__(self, slot: object) -> bool:
+        return slot in self.slots()
+
+    def label(self, slot: int) -> str:
+        """The slot's label, ``"sig<slot>"`` when it has none (as :meth:`SignatureSet.label`); "" for a colour code."""
+        if not 1 <= slot <= 7:
+            return ""
+        if self.hs is not None:
+            return self.hs.label(slot)
+        assert self.prm is not None
+        return self.prm.labels[slot - 1] or f"sig{slot}"
+
+    def colour(self, slot: int) -> tuple[int, int, int]:
+        """An RGB colour to draw the slot's blocks in (a colour code: its first member's)."""
+        if slot > 7:  # a colour code: its first octal digit is its first member's signature
+            slot = int(f"{slot:o}"[0])
+        if self.hs is not None:
+            return signature_colour(self.hs, slot) if slot in self.hs else (255, 255, 255)
+        assert self.prm is not None
+        sig = self.prm.signatures[slot - 1] if 1 <= slot <= 7 else None
+        if sig is None or not sig.is_set or sig.rgb == 0:
+            return (255, 255, 255)
+        return (sig.rgb >> 16 & 255, sig.rgb >> 8 & 255, sig.rgb & 255)
+
+    def summary(self) -> str:
+        """``"1 suit, 2 flag red"``: the slots in use and their labels."""
+        return ", ".join(f"{slot} {self.label(slot)}".rstrip() for slot in self.slots())
+
+
+def read_signature_file(
+    path: str | None, argument: str = "--signatures", *, console: Console | None = None
+) -> SignatureFile:
+    """Read a signature file in either format, decided by its content; the bundled set when ``path`` is None.
+
+    Warns on ``console`` (stderr) about a slot another one shadows
+    (:func:`shadowed_slots`).
+
+    Raises
+    ------
+    UsageError
+        The file is missing, unreadable, neither format, malformed, or has
+        no signature in use.
+    """
+    from pyxy import sample
+
+    console = console if console is not None else Console()
+    if path is None:
+        loaded = SignatureFile(None, "json", hs=sample.astronaut_signatures())
+    else:
+        kind = file_signature_format(path, argument)
+        loaded = _read_prm(path, argument) if kind == "prm" else _read_json(path, argument)
+    if not loaded.slots():
+        if loaded.format == "json":
+            raise UsageError(argument, f"{path!r} has no enabled signature", 'add one, or set "enabled": true')
+        raise UsageError(argument, f"{path!r} has no signature set", "teach one with 'pyxy teach --firmware'")
+    for hidden, by in shadowed_slots(loaded):
+        console.warn(_shadow_message(loaded, hidden, by))
+    return loaded
+
+
+def _read_json(path: str, argument: str) -> SignatureFile:
+    from pyxy.errors import SignatureError
+    from pyxy.signatures import SignatureSet
+
+    try:
+        sigs = SignatureSet.load(path)
     except OSError as exc:
         raise UsageError(argument, f"cannot read {path!r}: {exc.strerror or exc}", None) from None
     except SignatureError as exc:
         example = resources.files("pyxy") / "data" / "astronaut.json"
         raise UsageError(argument, str(exc), f"the bundled {example} shows the format") from None
-    if not sigs.enabled_items():
-        raise UsageError(argument, f"{path!r} has no enabled signature", 'add one, or set "enabled": true')
+    return SignatureFile(path, "json", hs=sigs)
+
+
+def _read_prm(path: str, argument: str) -> SignatureFile:
+    from pyxy.errors import PrmError
+    from pyxy.firmware.prm import read_prm
+
+    try:
+        prm = read_prm(path)
+    except OSError as exc:
+        raise UsageError(argument, f"cannot read {path!r}: {exc.strerror or exc}", None) from None
+    except PrmError as exc:
+        raise UsageError(
+            argument, f"{path!r} looks like a PixyMon .prm (XML) but {exc}", "export it again from PixyMon"
+        ) from None
+    return SignatureFile(path, "prm", prm=prm)
+
+
+def shadowed_slots(signatures: SignatureFile) -> list[tuple[int, int]]:
+    """Slots that can never be reported, as ``(hidden slot, lower slot hiding it)`` pairs.
+
+    Where signatures overlap the lowest slot wins (pyxy's lookup and Pixy's
+    colour table alike), so a slot whose every colour a lower slot accepts
+    too is never reported: a duplicate taught twice, or one taught inside
+    another. HS signatures compare their boxes (range applied; hue as an
+    arc of the circle); firmware signatures their run-time (u, v) boxes.
+    Only slots in use count. The library does not warn about this (a
+    program may mean it); the verbs that load signatures do.
+    """
+    pairs: list[tuple[int, int]] = []
+    slots = signatures.slots()
+    if signatures.hs is not None:
+        masks = {slot: _level_masks(signatures.hs[slot]) for slot in slots}
+        for i, hidden in enumerate(slots):
+            by = next((low for low in slots[:i] if (masks[hidden] <= masks[low]).all()), None)
+            if by is not None:
+                pairs.append((hidden, by))
+        return pairs
+    from pyxy.firmware.signature import runtime_boxes
+
+    assert signatures.prm is not None
+    boxes = runtime_boxes(signatures.prm.signatures, signatures.prm.params)
+    for i, hidden in enumerate(slots):
+        u_min, u_max, v_min, v_max = boxes[hidden - 1]
+        for low in slots[:i]:
+            lu_min, lu_max, lv_min, lv_max = boxes[low - 1]
+            if lu_min <= u_min and u_max <= lu_max and lv_min <= v_min and v_max <= lv_max:
+                pairs.append((hidden, low))
+                break
+    return pairs
+
+
+def _level_masks(sig: Signature) -> np.ndarray:
+    """``bool[3, 256]``: the hue, saturation and value levels ``sig`` accepts (range applied)."""
+    levels = np.arange(256)
+    masks = np.zeros((3, 256), bool)
+    for row, (lo, hi) in enumerate(sig.effective_box()):
+        masks[row] = (levels >= lo) & (levels <= hi) if lo <= hi else (levels >= lo) | (levels <= hi)
+    return masks
+
+
+def _shadow_message(signatures: SignatureFile, hidden: int, by: int) -> str:
+    def name(slot: int) -> str:
+        label = signatures.label(slot)
+        return f"slot {slot} ({label!r})" if label != f"sig{slot}" else f"slot {slot}"
+
+    if signatures.hs is not None:
+        same = signatures.hs[hidden].effective_box() == signatures.hs[by].effective_box()
+    else:
+        from pyxy.firmware.signature import runtime_boxes
+
+        assert signatures.prm is not None
+        boxes = runtime_boxes(signatures.prm.signatures, signatures.prm.params)
+        same = bool((boxes[hidden - 1] == boxes[by - 1]).all())
+    how = "is identical to" if same else "lies inside"
+    return (
+        f"{signatures.name}: {name(hidden)} {how} {name(by)}, and the lower slot wins where they overlap: "
+        f"{name(hidden)} will never be reported (re-teach one of them, or disable one)"
+    )
+
+
+def hs_from_prm(prm: PrmFile, console: Console, source: str = "the .prm") -> SignatureSet:
+    """The firmware signatures of a ``.prm`` as HS signatures (:func:`pyxy.firmware.to_hs_signature`).
+
+    Each result accepts every colour Pixy reports for its signature, with
+    the slot's "Signature N range" applied, and usually more: the two
+    colour spaces' boxes do not map onto each other. Labels and colour-code
+    flags are kept. A slot with no HS equivalent is skipped with a warning.
+    """
+    from pyxy.errors import SignatureError
+    from pyxy.firmware.convert import to_hs_signature
+    from pyxy.signatures import SignatureSet
+
+    sigs = SignatureSet()
+    for i, fw in enumerate(prm.signatures):
+        if not fw.is_set:
+            continue
+        try:
+            sigs[i + 1] = to_hs_signature(fw, prm.params, slot=i + 1, label=prm.labels[i])
+        except SignatureError as exc:
+            console.warn(f"{source}: slot {i + 1} skipped: {exc}")
+    if not sigs:
+        raise UsageError(None, f"{source} has no signature that converts to an HS signature", "re-teach it")
     return sigs
+
+
+def load_signatures(
+    path: str | None, argument: str = "--signatures", *, console: Console | None = None
+) -> SignatureSet:
+    """The HS signature set in ``path`` (JSON, or a ``.prm`` converted), or the bundled astronaut set for None.
+
+    For verbs that need pyxy's own signatures (``export-c``, ``emulate``): a
+    PixyMon ``.prm`` is converted with :func:`hs_from_prm`, and a note on
+    ``console`` (stderr) says so. Verbs that can run Pixy's firmware
+    pipeline use :func:`read_signature_file` instead.
+    """
+    console = console if console is not None else Console()
+    loaded = read_signature_file(path, argument, console=console)
+    if loaded.hs is not None:
+        return loaded.hs
+    assert loaded.prm is not None
+    sigs = hs_from_prm(loaded.prm, console, loaded.name)
+    console.info(
+        f"{loaded.name} is a PixyMon .prm (firmware (u, v) signatures): converted to pyxy's "
+        f"HS signatures (slots {', '.join(map(str, sigs))}; approximate: each accepts every colour Pixy reports "
+        "for its slot, and usually more; 'pyxy convert' writes them to a JSON file)"
+    )
+    return sigs
+
+
+# --------------------------------------------------------------------------- frames to blocks, in both formats
+
+
+#: Pixy's "Color code mode" values for ``--color-codes`` (pyxy.colorcodes.COLOR_CODE_MODES, in that order).
+_FIRMWARE_CC_MODES = {"disabled": 0, "enabled": 1, "only": 2, "mixed": 3}
+
+
+def add_color_code_options(parser: argparse.ArgumentParser) -> None:
+    """``--color-codes MODE``, ``--color-code-distance PX``: ``Pipeline(color_codes=..., color_code_distance=...)``."""
+    from pyxy.colorcodes import COLOR_CODE_MODES
+
+    group = parser.add_argument_group("colour codes (signatures marked with 'pyxy teach --color-code')")
+    group.add_argument(
+        "--color-codes", choices=COLOR_CODE_MODES, default=None, metavar="MODE",
+        help="Pixy's 'Color code mode': 'enabled' (default; adjacent patches of colour-code signatures are "
+        "reported as one block, numbered in octal, with an angle), 'disabled' (every signature gives plain "
+        "blocks), 'only' (every signature takes part, only codes are reported), 'mixed' (codes, and their "
+        "patches alone too); for a .prm the default is the file's",
+    )  # fmt: skip
+    group.add_argument(
+        "--color-code-distance", type=_count, default=8, metavar="PX",
+        help="largest gap in pixels between two patches of one colour code (default 8; JSON signatures)",
+    )  # fmt: skip
+
+
+def is_color_code(signature: int) -> bool:
+    """Whether a block's signature is a colour-code number (two or more octal digits) rather than a slot 1..7."""
+    return signature > 7
+
+
+def signature_text(signature: int) -> str:
+    """A block's signature for people: ``"3"``, or a colour code as ``decode`` shows it, ``"83 (0o123)"``."""
+    return f"{signature} ({signature:#o})" if is_color_code(signature) else str(signature)
+
+
+@dataclass
+class FrameProcessor:
+    """One frame in, its blocks out: pyxy's pipeline for JSON signatures, Pixy's firmware pipeline for a ``.prm``.
+
+    Attributes
+    ----------
+    process:
+        ``process(frame) -> Blocks``, the frame in the source's channel order.
+    engine:
+        ``"hs"`` (:class:`pyxy.Pipeline`) or ``"firmware"`` (:class:`pyxy.firmware.Pipeline`).
+    frame_size:
+        ``(width, height)`` the blocks' coordinates refer to when they are
+        not the image's (Pixy's 320x200 for the firmware pipeline), else None.
+    description:
+        What runs, for the verbs' messages.
+    """
+
+    process: Callable[[np.ndarray], Blocks]
+    engine: Literal["hs", "firmware"]
+    frame_size: tuple[int, int] | None
+    description: str
+
+    def first(self, frame: np.ndarray, console: Console) -> Blocks:
+        """Process the first frame; on a terminal, say that Pixy's firmware kernels may be compiling meanwhile."""
+        if self.engine == "firmware":
+            console.status("loading Pixy's firmware kernels (compiled on first use: about 10 s, then cached) ...")
+        try:
+            return self.process(frame)
+        finally:
+            console.end_status()
+
+
+def make_processor(
+    signatures: SignatureFile,
+    args: argparse.Namespace,
+    *,
+    channels: Literal["rgb", "bgr"] = "rgb",
+    max_blocks: int | None = None,
+) -> FrameProcessor:
+    """The :class:`FrameProcessor` for ``signatures`` and the pipeline and colour-code options in ``args``.
+
+    JSON signatures run :class:`pyxy.Pipeline` with ``--min-run``,
+    ``--min-area``, ``--rules``, ``--color-codes`` and
+    ``--color-code-distance``; a ``.prm`` runs Pixy's firmware pipeline with
+    the file's parameters (``--color-codes``, when given, replaces its
+    "Color code mode"), and its blocks are in Pixy's 320x200 frame.
+    """
+    color_codes = getattr(args, "color_codes", None)
+    if signatures.hs is not None:
+        from pyxy.pipeline import Pipeline
+
+        pipeline = Pipeline(
+            signatures.hs,
+            channels=channels,
+            min_run=args.min_run,
+            min_area=args.min_area,
+            max_blocks=max_blocks,
+            rules=args.rules,
+            color_codes=color_codes or "enabled",
+            color_code_distance=getattr(args, "color_code_distance", 8),
+        )
+        kind = "Pixy's block rules" if args.rules == "pixy" else "exact blobs"
+        return FrameProcessor(pipeline.process, "hs", None, f"pyxy's pipeline ({kind})")
+    import dataclasses
+
+    from pyxy.firmware import FIRMWARE_VERSION
+    from pyxy.firmware.pipeline import Pipeline as FirmwarePipeline
+    from pyxy.firmware.signature import ColorCodeMode
+
+    assert signatures.prm is not None
+    params = signatures.prm.params
+    if color_codes is not None:
+        params = dataclasses.replace(params, color_code_mode=ColorCodeMode(_FIRMWARE_CC_MODES[color_codes]))
+    firmware = FirmwarePipeline(signatures.prm.signatures, params)
+
+    def process(frame: np.ndarray) -> Blocks:
+        blocks = firmware.process(frame, channels).to_blocks()
+        return blocks if max_blocks is None else blocks[:max_blocks]
+
+    return FrameProcessor(
+        process, "firmware", PIXY_RESOLUTION, f"Pixy's firmware pipeline (firmware {FIRMWARE_VERSION})"
+    )
+
+
+def firmware_note(console: Console, signatures: SignatureFile) -> None:
+    """Say on stderr that a ``.prm`` runs Pixy's firmware pipeline, and what that changes."""
+    pixy_w, pixy_h = PIXY_RESOLUTION
+    console.info(
+        f"{signatures.name} is a PixyMon .prm (firmware (u, v) signatures): running Pixy's "
+        f"firmware pipeline with the file's parameters; blocks are in Pixy's {pixy_w}x{pixy_h} frame "
+        "(--min-run, --min-area and --rules apply to JSON signatures only; 'pyxy convert' makes one)"
+    )
+
+
+def scale_blocks(blocks: Blocks, frame_size: tuple[int, int], size: tuple[int, int]) -> Blocks:
+    """``blocks`` in a ``frame_size`` (width, height) frame moved into a ``size`` one, for drawing."""
+    from pyxy.blocks import Blocks as BlocksType
+
+    sx, sy = size[0] / frame_size[0], size[1] / frame_size[1]
+    array = blocks.array.copy()
+    left = array["x"] - array["width"] // 2
+    top = array["y"] - array["height"] // 2
+    new_left = np.floor(left * sx).astype(np.int64)
+    new_top = np.floor(top * sy).astype(np.int64)
+    width = np.maximum(1, np.round(array["width"] * sx)).astype(np.int64)
+    height = np.maximum(1, np.round(array["height"] * sy)).astype(np.int64)
+    array["width"], array["height"] = width, height
+    array["x"], array["y"] = new_left + width // 2, new_top + height // 2
+    return BlocksType(array)
 
 
 # --------------------------------------------------------------------------- drawing
@@ -571,12 +1064,28 @@ def signature_colour(sigs: SignatureSet, slot: int) -> tuple[int, int, int]:
     return int(r), int(g), int(b)
 
 
-def draw_blocks(rgb: np.ndarray, blocks: Sequence[Block], sigs: SignatureSet) -> np.ndarray:
+def block_colour(sigs: SignatureSet | SignatureFile, signature: int) -> tuple[int, int, int]:
+    """The colour a block is drawn in: its signature's (a colour code: its first member's), else white."""
+    if isinstance(sigs, SignatureFile):
+        return sigs.colour(signature)
+    slot = int(f"{signature:o}"[0]) if is_color_code(signature) else signature
+    return signature_colour(sigs, slot) if slot in sigs else (255, 255, 255)
+
+
+def block_label(sigs: SignatureSet | SignatureFile, block: Block) -> str:
+    """A block's name: its signature's label (or ``sigN``); a colour code as ``0o123 30deg``, octal and angle."""
+    if is_color_code(block.signature):
+        return f"{block.signature:#o} {block.angle}deg"
+    return sigs.label(block.signature) if block.signature in sigs else f"sig{block.signature}"
+
+
+def draw_blocks(rgb: np.ndarray, blocks: Sequence[Block], sigs: SignatureSet | SignatureFile) -> np.ndarray:
     """A copy of ``rgb`` with each block's box and label drawn on it.
 
     Boxes are in the signature's colour with a dark outline so they show on
     any background; the label (rank in ``blocks``, counting from 1, and the
-    signature's label) sits above the box, or inside it at the image's top.
+    signature's label, or for a colour code its octal number and angle)
+    sits above the box, or inside it at the image's top.
     """
     import cv2
 
@@ -586,12 +1095,11 @@ def draw_blocks(rgb: np.ndarray, blocks: Sequence[Block], sigs: SignatureSet) ->
     font, font_scale = cv2.FONT_HERSHEY_SIMPLEX, 0.4 * scale
     items = list(enumerate(blocks, 1))
     for rank, b in reversed(items):  # the largest last, so it is drawn on top
-        colour = signature_colour(sigs, b.signature) if b.signature in sigs else (255, 255, 255)
+        colour = block_colour(sigs, b.signature)
         p0, p1 = (b.left, b.top), (b.right, b.bottom)
         cv2.rectangle(out, p0, p1, (0, 0, 0), 4 * scale)
         cv2.rectangle(out, p0, p1, colour, 2 * scale)
-        label = sigs.label(b.signature) if b.signature in sigs else f"sig{b.signature}"
-        text = f"{rank} {label}"
+        text = f"{rank} {block_label(sigs, b)}"
         (tw, th), base = cv2.getTextSize(text, font, font_scale, scale)
         x = min(max(b.left, 0), max(cols - tw - 2, 0))
         y = b.top - 3 if b.top - th - base - 3 >= 0 else b.top + th + 3
@@ -624,18 +1132,22 @@ def _demo_arguments(parser: argparse.ArgumentParser) -> None:
         help="frames timed after warm-up; their median is reported (default 50)",
     )  # fmt: skip
     add_pipeline_options(parser, max_blocks=20)
+    add_color_code_options(parser)
 
 
-def _block_record(rank: int, b: Block, sigs: SignatureSet) -> dict[str, Any]:
+def _block_record(rank: int, b: Block, sigs: SignatureSet | SignatureFile) -> dict[str, Any]:
+    code = is_color_code(b.signature)
     return {
         "type": "block",
         "rank": rank,
         "signature": b.signature,
-        "label": sigs.label(b.signature) if b.signature in sigs else "",
+        "code": f"{b.signature:#o}" if code else None,  # a colour code's octal digits, its members' signatures
+        "label": sigs.label(b.signature) if not code and b.signature in sigs else "",
         "x": b.x,
         "y": b.y,
         "width": b.width,
         "height": b.height,
+        "angle": b.angle,
         "left": b.left,
         "top": b.top,
         "area": b.area,
@@ -644,17 +1156,17 @@ def _block_record(rank: int, b: Block, sigs: SignatureSet) -> dict[str, Any]:
     }
 
 
-def _time_frames(process: Callable[[np.ndarray], Blocks], frame: np.ndarray, frames: int) -> tuple[float, float]:
+def _time_frames(processor: FrameProcessor, frame: np.ndarray, frames: int, console: Console) -> tuple[float, float]:
     """(first call in µs, median of ``frames`` timed calls after warm-up in µs)."""
     t0 = time.perf_counter_ns()
-    process(frame)
+    processor.first(frame, console)
     first = (time.perf_counter_ns() - t0) / 1000
     for _ in range(min(5, frames)):
-        process(frame)
+        processor.process(frame)
     times = []
     for _ in range(frames):
         t0 = time.perf_counter_ns()
-        process(frame)
+        processor.process(frame)
         times.append(time.perf_counter_ns() - t0)
     return first, statistics.median(times) / 1000
 
@@ -678,31 +1190,32 @@ def _time_frames(process: Callable[[np.ndarray], Blocks], frame: np.ndarray, fra
 def demo(args: argparse.Namespace, console: Console) -> int:
     """The ``demo`` verb: blocks and frame time on one image."""
     from pyxy import sample
-    from pyxy.pipeline import Pipeline
 
-    sigs = load_signatures(args.signatures)
     if args.out is not None:
         check_out_path(args.out)
+    sigs = read_signature_file(args.signatures, console=console)
     if args.image is None:
         frame, image_name = sample.astronaut(), "astronaut.png (bundled)"
     else:
         frame, image_name = read_image(args.image), args.image
     rows, cols = frame.shape[:2]
-    console.detail(f"image {image_name}: {cols}x{rows} px; signatures {args.signatures or 'astronaut.json (bundled)'}")
+    console.detail(f"image {image_name}: {cols}x{rows} px; signatures {sigs.name}")
+    if sigs.format == "prm":
+        firmware_note(console, sigs)
 
-    options = {"min_run": args.min_run, "min_area": args.min_area, "rules": args.rules}
-    pipeline = Pipeline(sigs, max_blocks=args.max_blocks, **options)
-    first_us, median_us = _time_frames(pipeline.process, frame, args.frames)
+    processor = make_processor(sigs, args, max_blocks=args.max_blocks)
+    first_us, median_us = _time_frames(processor, frame, args.frames, console)
     console.detail(f"first frame {format_time_us(first_us)} (includes loading or compiling numba kernels)")
-    every = Pipeline(sigs, max_blocks=None, **options).process(frame)
+    every = make_processor(sigs, args, max_blocks=None).process(frame)
     shown = every if args.max_blocks is None else every[: args.max_blocks]
     share = median_us / PIXY_FRAME_BUDGET_US
 
     if args.out is not None:
-        write_image(args.out, draw_blocks(frame, shown, sigs))
+        drawn = shown if processor.frame_size is None else scale_blocks(shown, processor.frame_size, (cols, rows))
+        write_image(args.out, draw_blocks(frame, drawn, sigs))
         console.info(f"wrote {args.out} ({cols}x{rows} px, {len(shown)} blocks drawn)")
 
-    enabled = [(slot, sigs.label(slot)) for slot, _ in sigs.enabled_items()]
+    enabled = [(slot, sigs.label(slot)) for slot in sigs.slots()]
     if console.json:
         for rank, b in enumerate(shown, 1):
             console.record(_block_record(rank, b, sigs))
@@ -713,9 +1226,13 @@ def demo(args: argparse.Namespace, console: Console) -> int:
             "width": cols,
             "height": rows,
             "signatures": {str(slot): label for slot, label in enabled},
+            "signatures_format": sigs.format,
+            "engine": processor.engine,
+            "block_frame": list(processor.frame_size or (cols, rows)),
             "min_run": args.min_run,
             "min_area": args.min_area,
             "rules": args.rules,
+            "color_codes": args.color_codes,
             "blocks_found": len(every),
             "blocks_reported": len(shown),
             "frames_timed": args.frames,
@@ -733,10 +1250,12 @@ def demo(args: argparse.Namespace, console: Console) -> int:
     console.result(shown.table(sigs))
     console.result()
     more = "" if len(shown) == len(every) else "; --max-blocks all lists every one"
-    kind = "Pixy's block rules" if args.rules == "pixy" else "exact blobs"
-    console.result(
-        f"{len(shown)} of {len(every)} blocks shown (area >= {args.min_area} px, {kind}, largest first{more})"
-    )
+    if processor.engine == "firmware":
+        how = "Pixy's firmware pipeline, in its 320x200 frame, in the order Pixy sends them"
+    else:
+        kind = "Pixy's block rules" if args.rules == "pixy" else "exact blobs"
+        how = f"area >= {args.min_area} px, {kind}, largest first"
+    console.result(f"{len(shown)} of {len(every)} blocks shown ({how}{more})")
     pixy_w, pixy_h = PIXY_RESOLUTION
     console.result(
         f"frame time: {format_time_us(median_us)} median of {args.frames} frames at {cols}x{rows} px = "
@@ -748,7 +1267,7 @@ def demo(args: argparse.Namespace, console: Console) -> int:
 # --------------------------------------------------------------------------- verbs in their own modules
 
 # Each registers itself with @verb on import; after everything above, which they use.
-from pyxy import _cli_export_c, _cli_teach, _cli_track  # noqa: E402, F401
+from pyxy import _cli_convert, _cli_export_c, _cli_teach, _cli_track  # noqa: E402, F401
 from pyxy.devices import _cli_emulate  # noqa: E402, F401
 from pyxy.firmware import _cli as _firmware_cli  # noqa: E402, F401  (teach --firmware; after _cli_teach)
 from pyxy.line import _cli as _line_cli  # noqa: E402, F401

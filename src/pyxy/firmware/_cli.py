@@ -10,11 +10,13 @@ Data flow with ``--firmware``::
     IMAGE --read_image--> RGB --mosaic--> 640x400 Bayer --teach_frame--> 320x200 teach frame
     --roi X,Y,W,H | --point X,Y (image pixels, scaled to 320x200)
         --teach_region | teach_point (threshold: the file's "Signature teach threshold")-->
-        FirmwareSignature (type kept from the slot: a colour-code slot stays one)
-    --out FILE.prm --read_prm (when it exists; every other key is kept)
+        FirmwareSignature (type: --color-code / --no-color-code, else kept from the slot)
+    --out FILE.prm --read_prm (when it exists; every other key is kept; an --out that
+        names JSON (.json) or holds it is refused: the output is the format its name says)
         --slot N = the signature, "Signature label N", "Signature N range" (--range,
           else the file's, else 3.0)--> write_prm (atomic)
     frame --pyxy.firmware.Pipeline--> the blocks Pixy would report --> stdout (text or --json)
+        (on a terminal a status line says the firmware kernels may be compiling meanwhile)
     --preview PATH --> the image, grey where Pixy would see no colour of the signature
 """
 
@@ -26,12 +28,21 @@ import math
 import os
 from typing import Any
 
-from pyxy.cli import VERBS, Console, UsageError, check_out_file, check_out_path, read_image, write_image
+from pyxy.cli import (
+    VERBS,
+    Console,
+    UsageError,
+    check_out_file,
+    check_out_path,
+    file_signature_format,
+    read_image,
+    write_image,
+)
 from pyxy.errors import PrmError, TeachError
 from pyxy.firmware.convert import firmware_accepts
 from pyxy.firmware.pipeline import Pipeline, mosaic, teach_frame
 from pyxy.firmware.prm import PrmFile, read_prm, write_prm
-from pyxy.firmware.signature import CL_NUM_SIGNATURES, FirmwareSignature, Params
+from pyxy.firmware.signature import CL_MODEL_TYPE_COLORCODE, CL_NUM_SIGNATURES, FirmwareSignature, Params
 from pyxy.firmware.teach import teach_point, teach_region
 
 __all__ = ["install"]
@@ -40,7 +51,22 @@ _FIRMWARE_EXAMPLE = "pyxy teach ball.png --point 160,100 --firmware --out pixy.p
 
 
 def _load_prm(path: str) -> PrmFile | None:
+    """The .prm at ``path`` to teach into, or None for a new file; refuses a path that names or holds JSON."""
     check_out_file(path, "--out", "pixy.prm")
+    stem = os.path.splitext(path)[0]
+    if path.lower().endswith(".json"):  # write the format the extension names, or refuse
+        raise UsageError(
+            "--out",
+            f"{path!r} names a pyxy JSON file, but --firmware teaches a PixyMon .prm signature",
+            f"give --out {os.path.basename(stem)}.prm (then 'pyxy convert' turns it into JSON), or teach without "
+            "--firmware",
+        )
+    if os.path.isfile(path) and file_signature_format(path, "--out") == "json":
+        raise UsageError(
+            "--out",
+            f"{path!r} holds pyxy JSON signatures, not a PixyMon .prm",
+            "give a .prm file, or teach without --firmware to add to it",
+        )
     try:
         return read_prm(path)
     except FileNotFoundError:
@@ -95,7 +121,10 @@ def teach_firmware(args: argparse.Namespace, console: Console) -> int:
     signatures = list(template.signatures) if template is not None else [FirmwareSignature.unset()] * 7
     labels = list(template.labels) if template is not None else [""] * CL_NUM_SIGNATURES
     old = signatures[slot - 1]
-    kind = 1 if old.is_set and old.is_color_code else 0
+    if args.color_code is not None:  # --color-code / --no-color-code
+        kind = CL_MODEL_TYPE_COLORCODE if args.color_code else 0
+    else:
+        kind = CL_MODEL_TYPE_COLORCODE if old.is_set and old.is_color_code else 0
     raw = teach_frame(mosaic(frame))
     region: tuple[int, ...]
     try:
@@ -119,7 +148,11 @@ def teach_firmware(args: argparse.Namespace, console: Console) -> int:
             "--out", f"cannot write in {folder!r}: {exc.strerror or exc}", "check the folder's permissions"
         ) from None
 
-    blocks = Pipeline({slot: sig}, params).process(frame)
+    console.status("loading Pixy's firmware kernels (compiled on first use: about 10 s, then cached) ...")
+    try:
+        blocks = Pipeline({slot: sig}, params).process(frame)
+    finally:
+        console.end_status()
     selected = firmware_accepts(frame.reshape(-1, 3), sig, params, slot).reshape(rows, cols)
     if args.preview is not None:
         from pyxy._cli_teach import highlight

@@ -2,11 +2,13 @@
 
 Data flow::
 
-    --out DIR (created if its parent exists) --seed N --seeds N --resolution WxH --timing-frames N
+    --out DIR (checked first; created if its parent exists, removed again if the run is
+              stopped before anything was written in it) --seed N --seeds N --resolution WxH --timing-frames N
         --pyxy.line.report.write_report--> DIR/report.md + DIR/*.png
         --> stdout: the results table (track x method x lighting) and the per-frame costs,
                     or with --json one "run" record per run, one "cost" record per timing, a "summary"
-        --> stderr: progress when stderr is a terminal; one summary line at the end
+        --> stderr: progress when stderr is a terminal (Console.status, cleared before any other
+                    message, so Ctrl-C's "interrupted" starts its own line); one summary line at the end
 
 Registered by :mod:`pyxy.cli` importing this module.
 """
@@ -16,10 +18,18 @@ from __future__ import annotations
 import argparse
 import os
 import re
-import sys
 import time
 
-from pyxy.cli import PIXY_FRAME_BUDGET_US, Console, UsageError, _positive_int, add_out_option, format_time_us, verb
+from pyxy.cli import (
+    PIXY_FRAME_BUDGET_US,
+    Console,
+    UsageError,
+    _positive_int,
+    add_out_option,
+    check_out_folder,
+    format_time_us,
+    verb,
+)
 
 __all__ = ["line_demo"]
 
@@ -57,21 +67,27 @@ def _line_demo_arguments(parser: argparse.ArgumentParser) -> None:
     )  # fmt: skip
 
 
-def _prepare_folder(path: str | None) -> str:
+def _check_folder(path: str | None) -> bool:
+    """Check ``--out`` before any work; True when the folder exists already (nothing is created here)."""
     if path is None:
         raise UsageError("--out", "is required: the folder to write the report in", "e.g. pyxy line-demo --out report")
-    if os.path.exists(path) and not os.path.isdir(path):
-        raise UsageError("--out", f"{path!r} exists and is not a folder", "give a folder name")
-    parent = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(parent):
-        raise UsageError("--out", f"folder {parent!r} does not exist", "create it first, or write somewhere else")
+    return check_out_folder(path)
+
+
+def _make_folder(path: str) -> None:
     try:
         os.makedirs(path, exist_ok=True)
     except OSError as exc:
         raise UsageError("--out", f"cannot create {path!r}: {exc.strerror or exc}", "check the permissions") from None
-    if not os.access(path, os.W_OK):
-        raise UsageError("--out", f"cannot write in {path!r}", "check the folder's permissions")
-    return path
+
+
+def _remove_if_empty(path: str) -> bool:
+    """Remove the folder ``path`` if nothing is in it; True if it is gone."""
+    try:
+        os.rmdir(path)
+    except OSError:
+        return not os.path.exists(path)
+    return True
 
 
 @verb(
@@ -96,29 +112,34 @@ def line_demo(args: argparse.Namespace, console: Console) -> int:
     """The ``line-demo`` verb (see the module docstring)."""
     if args.seed < 0:
         raise UsageError("--seed", f"must be an integer >= 0, got {args.seed}", "e.g. --seed 0")
-    folder = _prepare_folder(args.out)
+    existed = _check_folder(args.out)
+    folder: str = args.out
     from pyxy.line.report import write_report
 
-    live = sys.stderr.isatty() and not console.quiet
     started = time.perf_counter()
 
     def progress(text: str) -> None:
-        if live:
-            sys.stderr.write(f"\r\x1b[K{text}")
-            sys.stderr.flush()
+        if console.live:
+            console.status(text)
         else:
             console.detail(text)
 
-    report = write_report(
-        folder,
-        seed=args.seed,
-        resolution=args.resolution,
-        timing_frames=args.timing_frames,
-        seeds=args.seeds,
-        progress=progress,
-    )
-    if live:
-        sys.stderr.write("\r\x1b[K")
+    _make_folder(folder)  # write_report writes into an existing folder
+    try:
+        report = write_report(
+            folder,
+            seed=args.seed,
+            resolution=args.resolution,
+            timing_frames=args.timing_frames,
+            seeds=args.seeds,
+            progress=progress,
+        )
+    except BaseException:  # Ctrl-C or an error: no empty folder of ours is left behind
+        console.end_status()
+        if not existed and not _remove_if_empty(folder):
+            console.warn(f"{folder!r} holds the figures written before the report was stopped")
+        raise
+    console.end_status()
     completed = sum(r.completed for r in report.runs)
     if console.json:
         for run in report.runs:
