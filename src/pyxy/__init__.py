@@ -29,9 +29,11 @@ from pyxy.errors import (
     ProtocolError,
     PyxyError,
     SignatureError,
+    SourceError,
     TeachError,
     TeachWarning,
 )
+from pyxy.images import Frames, frames, read_image
 from pyxy.pipeline import Pipeline
 from pyxy.rules import RULES
 from pyxy.signatures import MAX_SIGNATURES, Signature, SignatureSet
@@ -52,6 +54,7 @@ __all__ = [
     "FirmwareError",
     "FrameError",
     "FrameTypeError",
+    "Frames",
     "MissingExtraError",
     "ParameterError",
     "ParameterTypeError",
@@ -62,6 +65,7 @@ __all__ = [
     "Signature",
     "SignatureError",
     "SignatureSet",
+    "SourceError",
     "TeachError",
     "TeachResult",
     "TeachWarning",
@@ -71,8 +75,10 @@ __all__ = [
     "backend",
     "class_tables",
     "classify",
+    "frames",
     "hsv_full",
     "octal_code",
+    "read_image",
     "sample",
     "teach",
 ]

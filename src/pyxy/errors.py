@@ -26,6 +26,7 @@ __all__ = [
     "ProtocolError",
     "PyxyError",
     "SignatureError",
+    "SourceError",
     "TeachError",
     "TeachWarning",
 ]
@@ -65,6 +66,10 @@ class ProtocolError(PyxyError, ValueError):
 
 class TeachError(PyxyError, ValueError):
     """A sample cannot make a usable signature (grey, too small, outside the image, ...)."""
+
+
+class SourceError(PyxyError, OSError):
+    """An image, a video or a camera cannot be read (:mod:`pyxy.images`)."""
 
 
 class TeachWarning(UserWarning):

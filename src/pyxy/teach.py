@@ -126,6 +126,7 @@ __all__ = [
     "REST_WARN",
     "SATURATION_MARGIN",
     "TeachResult",
+    "hue_name",
     "sample_region",
     "teach",
 ]
@@ -338,6 +339,24 @@ def _grow_from(image: np.ndarray, region: np.ndarray, hue: float, saturation: fl
 
 # --------------------------------------------------------------------------- public API
 
+#: Centres of the hue names of :func:`hue_name`, in HSV_FULL levels (0..255, red at 0).
+HUE_NAMES = (
+    (0, "red"), (17, "orange"), (38, "yellow"), (60, "yellow-green"), (85, "green"), (128, "cyan"),
+    (160, "blue"), (188, "violet"), (213, "magenta"), (236, "pink-red"), (256, "red"),
+)  # fmt: skip
+
+
+def hue_name(hue: tuple[int, int]) -> str:
+    """The name of the colour at the middle of a hue range (``(lo, hi)``, wrapping through 0 when ``lo > hi``).
+
+    >>> hue_name((4, 18)), hue_name((240, 10)), hue_name((153, 170))
+    ('orange', 'red', 'blue')
+    """
+    lo, hi = hue
+    middle = (lo + ((hi - lo) % 256) / 2) % 256
+    return min(HUE_NAMES, key=lambda item: abs(item[0] - middle))[1]
+
+
 #: Which pixels a :class:`TeachResult`'s ``rest_share`` counts.
 Negatives = Literal["rest", "outside object", "none"]
 
@@ -371,6 +390,11 @@ class TeachResult:
     narrowed: bool
     #: Warnings: a region clipped to the image, a signature that selects much of the rest.
     notes: tuple[str, ...] = ()
+
+    @property
+    def colour(self) -> str:
+        """The taught hue's everyday name (``"orange"``; see :func:`hue_name`): a mirrored BGR teach shows here."""
+        return hue_name(self.signature.hue)
 
     def summary(self) -> str:
         """One sentence: ``selects 92 % of the region and 1.3 % of the rest of the image; ...``."""
