@@ -483,3 +483,16 @@ def test_a_peer_that_stops_reading_is_a_timeout_within_the_call_s_time() -> None
     finally:
         os.close(master)
         os.close(slave)
+
+
+def test_the_emulator_gives_up_on_a_false_header_from_the_host() -> None:
+    # The device side of issue 15, item 1: host-line noise claiming 255 bytes must not swallow the request.
+    host, device_end = LoopbackLink.pair()
+    server = Pixy2Server(device_end, Pixy2Device())
+    host.write(bytes.fromhex("af c1 31 ff") + p2.encode(p2.GetFPS()))
+    assert server.step(0.0) == 0  # the header waits for its payload...
+    deadline = time.monotonic() + 2.0
+    while not server.step(0.01) and time.monotonic() < deadline:
+        pass  # ... until the line has been quiet for the inter-byte timeout
+    assert p2.decode(host.read(100, 1.0)) == [p2.ResultReply(60)]
+    assert server.parser.stats.resyncs == 1

@@ -27,6 +27,7 @@ at Pixy's frame rate on a real serial port or a pseudo-terminal.
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
 
@@ -327,24 +328,39 @@ class Pixy2Server:
     """Serves a :class:`Pixy2Device` on a link: requests in order, each answered at once.
 
     Run :meth:`serve` in a thread and :meth:`stop` it, or call :meth:`step`.
+    Noise from the host that looks like the start of a packet (``af c1 31
+    ff`` claims 255 bytes) is given up on once no byte has come for
+    ``inter_byte_timeout`` seconds (``pyxy.protocol.pixy2.Parser.flush``),
+    so it cannot hold back the request that follows it.
     """
 
-    def __init__(self, link: Link, device: Pixy2Device) -> None:
+    def __init__(self, link: Link, device: Pixy2Device, *, inter_byte_timeout: float = 0.05) -> None:
         self.link = link
         self.device = device
         self.parser = p2.Parser()
+        self.inter_byte_timeout = inter_byte_timeout
+        self._last_byte = time.monotonic()
         self._stop = threading.Event()
 
     def step(self, timeout: float | None) -> int:
         """Read what arrives within ``timeout`` and answer every complete request; the number answered."""
+        if self.parser.buffered and timeout is None:
+            timeout = self.inter_byte_timeout  # a false header must not wait for bytes forever
         data = self.link.read(4096, timeout)
-        answered = 0
+        now = time.monotonic()
         if data:
-            for packet in self.parser.feed(data):
-                reply = self.device.handle(packet)
-                if reply is not None:
-                    self.link.write(p2.encode(reply))
-                    answered += 1
+            self._last_byte = now
+            packets = self.parser.feed(data)
+        elif self.parser.buffered and now - self._last_byte >= self.inter_byte_timeout:
+            packets = self.parser.flush()
+        else:
+            return 0
+        answered = 0
+        for packet in packets:
+            reply = self.device.handle(packet)
+            if reply is not None:
+                self.link.write(p2.encode(reply))
+                answered += 1
         return answered
 
     def serve(self, poll: float = 0.05) -> None:

@@ -87,8 +87,9 @@ class Pixy2Stats:
         Requests sent again because their reply arrived with a failed
         checksum (and no good reply followed before the line went quiet).
     flushes:
-        Times the line went quiet while a header waited for its payload,
-        and the parser searched past it (noise that looked like a header).
+        Times the line went quiet while the parser held bytes back (a
+        header waiting for its payload, or what may begin one) and it
+        searched past them: noise that looked like the start of a packet.
     stale_replies:
         Replies of another type skipped (late answers to earlier calls).
     timeouts:

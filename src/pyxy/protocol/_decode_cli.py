@@ -101,6 +101,8 @@ def decode_verb(args: argparse.Namespace, console: Console) -> int:
         f"{_plural(found, unit)}, {_plural(stats.blocks, 'block')}; "
         f"{_plural(stats.checksum_errors, 'checksum error')}, {_plural(stats.bytes_skipped, 'byte')} skipped, "
         f"{stats.idle_bytes} idle, {_plural(stats.resyncs, 'resync')} (in {_plural(len(raw), 'byte')})"
+        + (f"; {stats.implausible} dropped as implausible (a field outside Pixy's ranges)" if stats.implausible else "")
+        + (f"; {_plural(stats.frames_split, 'frame')} split at 100 blocks" if getattr(stats, "frames_split", 0) else "")
     )
     if found:
         return 0
