@@ -15,6 +15,8 @@ from __future__ import annotations
 
 __all__ = [
     "DeviceError",
+    "DeviceNotFound",
+    "DevicePermissionError",
     "DeviceTimeout",
     "FirmwareError",
     "FrameError",
@@ -124,3 +126,18 @@ class MissingExtraError(PyxyError, ImportError):
     def __init__(self, message: str, extra: str) -> None:
         super().__init__(message)
         self.extra = extra
+
+
+class DeviceNotFound(DeviceError):
+    """No camera was found where one was looked for (no Pixy on USB, none with that serial or bus address).
+
+    ``code`` is ``None``.
+    """
+
+
+class DevicePermissionError(DeviceError, PermissionError):
+    """The operating system refused access to a camera that is there (a USB device without access rights).
+
+    The message says how to fix it: on Linux, install pyxy's udev rule and
+    plug the camera in again.
+    """
