@@ -17,7 +17,7 @@ the C kernel, whose field is 16 bits).
 
 from __future__ import annotations
 
-from typing import Any, Literal, cast
+from typing import Any, Literal, cast, overload
 
 import numpy as np
 
@@ -74,7 +74,15 @@ def check_channels(channels: Any) -> Literal["rgb", "bgr"]:
     return cast(Literal["rgb", "bgr"], channels)
 
 
-def check_int(value: Any, name: str, *, minimum: int, maximum: int = MAX_INT, allow_none: bool = False) -> Any:
+@overload
+def check_int(value: Any, name: str, *, minimum: int, maximum: int = ..., allow_none: Literal[False] = ...) -> int: ...
+
+
+@overload
+def check_int(value: Any, name: str, *, minimum: int, maximum: int = ..., allow_none: bool) -> int | None: ...
+
+
+def check_int(value: Any, name: str, *, minimum: int, maximum: int = MAX_INT, allow_none: bool = False) -> int | None:
     """Return ``value`` as an ``int`` in ``minimum..maximum`` (bools are refused).
 
     ``maximum`` defaults to :data:`MAX_INT`: no integer of the public API
@@ -85,7 +93,7 @@ def check_int(value: Any, name: str, *, minimum: int, maximum: int = MAX_INT, al
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
         kind = "an integer or None" if allow_none else "an integer"
         raise ParameterTypeError(f"{name} must be {kind}, got {describe(value)}")
-    value = int(value)
-    if not minimum <= value <= maximum:
-        raise ParameterError(f"{name} must be in {minimum}..{maximum}, got {value}")
-    return value
+    number = int(value)
+    if not minimum <= number <= maximum:
+        raise ParameterError(f"{name} must be in {minimum}..{maximum}, got {number}")
+    return number

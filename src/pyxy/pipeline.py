@@ -270,16 +270,55 @@ class Pipeline:
         cc = frozenset(slot for slot, sig in copy.enabled_items() if sig.color_code)
         self._state = _State(copy, colour_table(copy, self._channels), cc)  # one assignment: atomic
 
-    channels = property(lambda self: self._channels, doc="Channel order of the frames.")
-    min_run = property(lambda self: self._min_run, doc="Shortest run kept, in pixels.")
-    min_area = property(lambda self: self._min_area, doc="Smallest blob kept, in pixels.")
-    max_blocks = property(lambda self: self._max_blocks, doc="Most blocks reported per frame.")
-    max_blocks_per_signature = property(lambda self: self._max_per_sig, doc="Most blocks per signature.")
-    color_codes = property(lambda self: self._cc_mode, doc="Colour-code mode.")
-    color_code_distance = property(lambda self: self._cc_distance, doc="Largest gap within a colour-code tag, px.")
-    roi = property(lambda self: self._roi, doc="Region processed, (x, y, width, height), or None.")
-    threads = property(lambda self: self._threads, doc="Numba threads a frame is processed on.")
-    orientation = property(lambda self: self._orientation, doc="Whether plain blocks get their major axis angle.")
+    @property
+    def channels(self) -> Channels:
+        """Channel order of the frames."""
+        return self._channels
+
+    @property
+    def min_run(self) -> int:
+        """Shortest run kept, in pixels."""
+        return self._min_run
+
+    @property
+    def min_area(self) -> int:
+        """Smallest blob kept, in pixels."""
+        return self._min_area
+
+    @property
+    def max_blocks(self) -> int | None:
+        """Most blocks reported per frame (None: all)."""
+        return self._max_blocks
+
+    @property
+    def max_blocks_per_signature(self) -> int | None:
+        """Most blocks per signature (None: no limit)."""
+        return self._max_per_sig
+
+    @property
+    def color_codes(self) -> ColorCodeMode:
+        """Colour-code mode."""
+        return self._cc_mode
+
+    @property
+    def color_code_distance(self) -> int:
+        """Largest gap within a colour-code tag, px."""
+        return self._cc_distance
+
+    @property
+    def roi(self) -> tuple[int, int, int, int] | None:
+        """Region processed, (x, y, width, height), or None."""
+        return self._roi
+
+    @property
+    def threads(self) -> int:
+        """Numba threads a frame is processed on."""
+        return self._threads
+
+    @property
+    def orientation(self) -> bool:
+        """Whether plain blocks get their major axis angle."""
+        return self._orientation
 
     @property
     def rules(self) -> Rules:

@@ -381,10 +381,25 @@ class Tracker:
             return self._max_distance
         return DEFAULT_GATE_FRACTION * math.hypot(*self._frame_size)
 
-    max_age = property(lambda self: self._max_age, doc="Saturation value of ``age``.")
-    lost_after = property(lambda self: self._lost_after, doc="Missed frames in a row a lost track is remembered.")
-    size_weight = property(lambda self: self._size_weight, doc="Weight of the size difference in the cost.")
-    frame_size = property(lambda self: self._frame_size, doc="``(width, height)`` of the latest frame.")
+    @property
+    def max_age(self) -> int:
+        """Saturation value of ``age``."""
+        return self._max_age
+
+    @property
+    def lost_after(self) -> int:
+        """Missed frames in a row a lost track is remembered."""
+        return self._lost_after
+
+    @property
+    def size_weight(self) -> float:
+        """Weight of the size difference in the cost."""
+        return self._size_weight
+
+    @property
+    def frame_size(self) -> tuple[int, int]:
+        """``(width, height)`` of the latest frame."""
+        return self._frame_size
 
     @property
     def tracks(self) -> tuple[Track, ...]:
