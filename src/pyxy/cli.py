@@ -871,7 +871,10 @@ def hs_from_prm(prm: PrmFile, console: Console, source: str = "the .prm") -> Sig
         if not fw.is_set:
             continue
         try:
-            sigs[i + 1] = to_hs_signature(fw, prm.params, slot=i + 1, label=prm.labels[i])
+            try:
+                sigs[i + 1] = to_hs_signature(fw, prm.params, slot=i + 1, label=prm.labels[i])
+            except SignatureError:  # a box too narrow for the 64**3 grid: try the 128**3 one
+                sigs[i + 1] = to_hs_signature(fw, prm.params, slot=i + 1, label=prm.labels[i], step=2)
         except SignatureError as exc:
             console.warn(f"{source}: slot {i + 1} skipped: {exc}")
     if not sigs:
