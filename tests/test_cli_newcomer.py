@@ -665,3 +665,90 @@ def test_firmware_compile_note_on_a_terminal(tmp_path: Path, image: Path) -> Non
     note = "\r\x1b[Kloading Pixy's firmware kernels (compiled on first use: about 10 s, then cached) ...\r\x1b[K"
     assert note in text  # shown, then cleared before the next message
     assert "added slot 1" in text.split(note)[1]
+
+
+# --------------------------------------------------------------------------- item 8: hardware examples without hardware
+
+EXAMPLES = ROOT / "examples"
+
+
+def run_example(name: str, *args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, str(EXAMPLES / name), *args], capture_output=True, text=True, timeout=300, check=False
+    )
+
+
+def assert_one_clear_sentence(done: subprocess.CompletedProcess[str], tried: str) -> None:
+    assert done.returncode == 1
+    assert "Traceback" not in done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1, done.stderr
+    sentence = lines[0]
+    assert sentence.startswith(f"Could not read {tried}")  # what it tried
+    assert "check the" in sentence or "install the" in sentence  # what to check
+    assert "pyxy emulate" in sentence  # how to try it without a camera
+    assert "--pty" in sentence
+    assert sentence.endswith(".")
+    assert sentence.count(". ") == 0  # one sentence
+
+
+@pytest.mark.parametrize(
+    ("name", "args", "tried"),
+    [
+        ("pixy2_serial.py", ["{missing}"], "blocks from a Pixy2 on "),
+        ("pixy1_serial.py", ["{missing}"], "frames from a Pixy 1 on "),
+        ("pixy2_spi.py", ["99", "99"], "blocks from a Pixy2 on /dev/spidev99.99"),
+        ("pixy2_i2c.py", ["99"], "blocks from a Pixy2 at I2C address 0x54 on /dev/i2c-99"),
+    ],
+)
+def test_hardware_examples_without_hardware_end_in_one_sentence(
+    tmp_path: Path, name: str, args: list[str], tried: str
+) -> None:
+    # Was: "OSError: cannot open serial port '/dev/serial0'" with a full traceback.
+    done = run_example(name, *[a.replace("{missing}", str(tmp_path / "no-such-port")) for a in args])
+    assert_one_clear_sentence(done, tried)
+
+
+@pytest.mark.parametrize(("name", "tried"), [("pixy2_serial.py", "blocks"), ("pixy1_serial.py", "frames")])
+def test_serial_examples_on_a_port_nobody_answers(name: str, tried: str) -> None:
+    # Was: an uncaught DeviceTimeout.
+    import pty
+    import tty
+
+    master, slave = pty.openpty()
+    try:
+        tty.setraw(slave)
+        done = run_example(name, os.ttyname(slave))
+    finally:
+        os.close(master)
+        os.close(slave)
+    assert_one_clear_sentence(done, tried)
+    assert "no reply" in done.stderr or "no frame" in done.stderr
+
+
+@pytest.mark.parametrize(("name", "protocol"), [("pixy2_serial.py", "pixy2"), ("pixy1_serial.py", "pixy1-uart")])
+def test_serial_examples_against_the_emulator_as_their_sentence_says(
+    image: Path, sigs_json: Path, name: str, protocol: str
+) -> None:
+    import signal
+
+    emulator = subprocess.Popen(
+        [sys.executable, "-m", "pyxy", "emulate", "--protocol", protocol, "--source", str(image), "--pty", "-q",
+         "--signatures", str(sigs_json)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        assert emulator.stdout is not None
+        path = emulator.stdout.readline().strip()
+        assert path.startswith("/dev/"), emulator.stderr.read() if emulator.stderr else path
+        done = run_example(name, path)
+    finally:
+        emulator.send_signal(signal.SIGINT)
+        try:
+            emulator.communicate(timeout=60)
+        except subprocess.TimeoutExpired:  # pragma: no cover - a hung emulator
+            emulator.kill()
+            emulator.communicate()
+    assert done.returncode == 0, done.stderr
+    assert "Traceback" not in done.stderr
+    assert "[(1, " in done.stdout  # blocks of the red box, signature 1
