@@ -442,12 +442,13 @@ def add_image_option(parser: argparse.ArgumentParser, default_help: str) -> None
 
 
 def add_signatures_option(parser: argparse.ArgumentParser, default_help: str) -> None:
-    """``--signatures FILE``: a pyxy signature set file (JSON)."""
+    """``--signatures FILE``: pyxy JSON or a PixyMon ``.prm``, told apart by content (:func:`read_signature_file`)."""
     parser.add_argument(
         "--signatures",
         metavar="FILE",
         default=None,
-        help=f"signature set file (pyxy JSON, format 'pyxy-signatures'; default: {default_help})",
+        help="signature set file, told apart by content: pyxy JSON, or a PixyMon .prm, which runs Pixy's firmware "
+        f"pipeline (default: {default_help})",
     )
 
 
