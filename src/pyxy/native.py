@@ -1,8 +1,10 @@
 """ctypes bindings of the C kernel in ``native/`` (``libpyxy.so``): pyxy's ``native`` backend.
 
-The C library is optional: build it with ``make -C native`` in a checkout
-(or point ``PYXY_NATIVE_LIB`` at a ``libpyxy.so``). Importing this module
-never fails; :func:`load` (and every function here) raises
+The C library is optional. ``pip install`` builds it into the package
+(``pyxy/_native/libpyxy.so``, by ``hatch_build.py``) when a C compiler is
+found; ``make -C native`` builds ``native/build/libpyxy.so`` in a checkout;
+``PYXY_NATIVE_LIB`` names any other (:func:`library_path`). Importing this
+module never fails; :func:`load` (and every function here) raises
 :class:`NativeLibraryError` when the library is missing.
 
 Data flow (the same contract as ``pyxy._kernels.blobs.find_blobs``)::
@@ -67,7 +69,9 @@ if TYPE_CHECKING:
 __all__ = [
     "ABI_VERSION",
     "BLOB_DTYPE",
+    "CHECKOUT_LIBRARY",
     "LIBRARY_ENV",
+    "PACKAGE_LIBRARY",
     "NativeLibraryError",
     "NativeTables",
     "Stream",
@@ -87,10 +91,13 @@ __all__ = [
     "tables_for",
 ]
 
-#: Environment variable naming a ``libpyxy.so`` to load instead of ``native/build/libpyxy.so``.
+#: Environment variable naming a ``libpyxy.so`` to load instead of the one :func:`library_path` finds.
 LIBRARY_ENV = "PYXY_NATIVE_LIB"
+#: Where ``pip install`` puts the library it builds (hatch_build.py).
+PACKAGE_LIBRARY = Path(__file__).resolve().parent / "_native" / "libpyxy.so"
 _NATIVE_DIR = Path(__file__).resolve().parents[2] / "native"
-_DEFAULT_LIBRARY = _NATIVE_DIR / "build" / "libpyxy.so"
+#: Where ``make -C native`` puts it in a checkout.
+CHECKOUT_LIBRARY = _NATIVE_DIR / "build" / "libpyxy.so"
 
 #: The ``PYXY_ABI_VERSION`` of ``native/include/pyxy.h`` these bindings mirror.
 ABI_VERSION = 1
@@ -274,15 +281,35 @@ _load_lock = threading.Lock()
 
 
 def library_path() -> Path:
-    """Where :func:`load` looks: ``$PYXY_NATIVE_LIB``, else ``native/build/libpyxy.so`` of this checkout."""
+    """Where :func:`load` looks: ``$PYXY_NATIVE_LIB`` when set; else the library ``pip install`` built into
+    the package (:data:`PACKAGE_LIBRARY`), unless this checkout's ``make -C native`` output
+    (:data:`CHECKOUT_LIBRARY`) is newer or the only one.
+
+    (The newer of the two, so that a developer who changes the C code and runs
+    ``make`` in an editable install tests the new library, not the one the
+    install built; with neither, the package's path, for the error message.)
+    """
     explicit = os.environ.get(LIBRARY_ENV)
-    return Path(explicit) if explicit else _DEFAULT_LIBRARY
+    if explicit:
+        return Path(explicit)
+    found = []
+    for candidate in (PACKAGE_LIBRARY, CHECKOUT_LIBRARY):
+        try:
+            found.append((candidate.stat().st_mtime, candidate))
+        except OSError:
+            continue
+    if not found:
+        return PACKAGE_LIBRARY
+    return max(found, key=lambda item: item[0])[1]  # the first (the package's) on a tie
 
 
 def _how_to_build() -> str:
     if (_NATIVE_DIR / "Makefile").exists():
-        return f"build it with 'make -C {_NATIVE_DIR}'"
-    return f"build native/ of a pyxy checkout with 'make -C native' and set {LIBRARY_ENV} to its build/libpyxy.so"
+        return f"build it with 'make -C {_NATIVE_DIR}', or reinstall pyxy with a C compiler on PATH"
+    return (
+        f"install a C compiler (cc, gcc or clang) and reinstall pyxy ('pip install -v' shows the C build), or build "
+        f"native/ of a pyxy checkout with 'make -C native' and set {LIBRARY_ENV} to its build/libpyxy.so"
+    )
 
 
 def load() -> ctypes.CDLL:
@@ -302,7 +329,9 @@ def load() -> ctypes.CDLL:
             return _lib
         path = library_path()
         if not path.is_file():
-            raise NativeLibraryError(f"the pyxy C library is not built: no file {path}; {_how_to_build()}")
+            where = f"no file {path}" if os.environ.get(LIBRARY_ENV) else (
+                f"neither {PACKAGE_LIBRARY} nor {CHECKOUT_LIBRARY} exists")  # fmt: skip
+            raise NativeLibraryError(f"the pyxy C library is not built: {where}; {_how_to_build()}")
         try:
             lib = ctypes.CDLL(str(path))
         except OSError as exc:
