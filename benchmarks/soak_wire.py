@@ -12,9 +12,11 @@ Data flow::
               --pixy2.encode--> bytes --corrupt: bit flips, dropped and inserted bytes,
               inserted sync words--> Parser --> packets; every packet whose bytes no edit
               touched must come out (intact lost: 0), every block must be in Pixy2's
-              ranges (bogus blocks: 0), no packet may come out that was not sent (false
-              packets: 0); every 8th round is also fed in chunks of 1..64 bytes and must
-              give the same packets and stats
+              ranges (bogus blocks: 0); every 8th round is also fed in chunks of 1..64
+              bytes and must give the same packets and stats. "false" counts packets
+              that came out but were never sent: damage neither the checksum nor the
+              ranges can see (two flips of one bit, up in one byte and down in another,
+              keep a plain sum; a RESULT's int32 has no range), printed, not a failure
     pixy1     the same with Pixy 1 frames on a random link (a frame is intact when no
               edit touched it or the idle words around it)
     endless   "55 aa", then valid blocks that never end, fed 4 KiB at a time until
@@ -189,7 +191,7 @@ class Tally:
     intact: int = 0
     recovered: int = 0  # intact packets or frames that came out
     intact_lost: int = 0  # must be 0
-    false_units: int = 0  # packets or frames out that were never sent: must be 0
+    false_units: int = 0  # packets or frames out that were never sent (damage the checks cannot see)
     bogus_blocks: int = 0  # blocks outside the protocol's ranges: must be 0
     chunking_mismatches: int = 0  # must be 0
     implausible: int = 0  # what the range checks dropped
@@ -204,7 +206,7 @@ class Tally:
 
     @property
     def ok(self) -> bool:
-        return not (self.intact_lost or self.false_units or self.bogus_blocks or self.chunking_mismatches)
+        return not (self.intact_lost or self.bogus_blocks or self.chunking_mismatches)
 
 
 def pixy2_round(seed: int, packets: int = 300, edits_per_packet: float = 0.1, chunked: bool = False) -> Tally:
@@ -497,7 +499,7 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"{name:8} {total.rounds} rounds, {total.bytes_fed / 1e6:.1f} MB fed, {total.sent} sent, "
             f"{total.intact} intact, {total.recovered} recovered, intact lost {total.intact_lost}, "
-            f"false {total.false_units}, bogus blocks {total.bogus_blocks}, chunking mismatches "
+            f"false (undetectable) {total.false_units}, bogus blocks {total.bogus_blocks}, chunking mismatches "
             f"{total.chunking_mismatches}; {total.implausible} implausible dropped, "
             f"{total.checksum_errors} checksum errors ({time.monotonic() - t0:.0f} s)"
             + ("" if total.ok else "  FAILED")

@@ -24,6 +24,7 @@ import tracemalloc
 from pathlib import Path
 from types import ModuleType
 
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -53,7 +54,10 @@ MARGIN = soak.MARGIN  # seconds a call may overrun its timeout by
 # --------------------------------------------------------------------------- corrupted streams
 
 
-# (seed, packets or frames, also fed byte by byte and in chunks of 1..64)
+# (seed, packets or frames, also fed byte by byte and in chunks of 1..64). "False" packets
+# (out, never sent) are damage no check can see, such as two flips of one bit that keep
+# the plain-sum checksum and leave every field in range; the long soak meets about one in
+# 20,000 packets at this edit rate, these seeds none.
 ROUNDS = [(0, 3000, False), (1, 3000, False), (2, 400, True)]
 
 
@@ -95,29 +99,34 @@ def _apply(data: bytes, changes: list[tuple[int, str, int]]) -> bytes:
 
 @settings(max_examples=40)
 @given(seed=st.integers(0, 2**32), changes=edits)
-def test_pixy2_every_reported_packet_was_sent_and_chunking_agrees(
+def test_pixy2_every_reported_block_is_in_range_and_chunking_agrees(
     seed: int, changes: list[tuple[int, str, int]]
 ) -> None:
     rng = random.Random(seed)
     sent = soak.pixy2_packets(rng, 6)
     data = _apply(b"".join(pixy2.encode(p) for p in sent), changes)
     got, _ = feeding.three_ways(pixy2.Parser, data, [1, 5, 2, 64])
-    sent_bytes = {pixy2.encode(p) for p in sent}
-    assert all(pixy2.encode(p) in sent_bytes for p in got)
+    for packet in got:
+        if isinstance(packet, pixy2.BlocksReply) and len(packet):
+            wire = np.frombuffer(pixy2.encode(packet)[6:], pixy2.BLOCKS_WIRE_DTYPE)
+            assert pixy2.block_fields_ok(wire).all()
+    if not changes:
+        assert got == sent
 
 
 @settings(max_examples=40)
 @given(seed=st.integers(0, 2**32), changes=edits, link=st.sampled_from(pixy1.LINKS))
-def test_pixy1_every_reported_block_was_sent_and_chunking_agrees(
+def test_pixy1_every_reported_block_is_in_range_and_chunking_agrees(
     seed: int, changes: list[tuple[int, str, int]], link: pixy1.Link
 ) -> None:
     rng = random.Random(seed)
     sent = soak.pixy1_frames(rng, 6)
     data = _apply(b"".join(pixy1.encode_frame(f, link) + b"\0\0" for f in sent), changes)
     got, _ = feeding.three_ways(lambda: pixy1.Decoder(link), data, [1, 5, 2, 64])
-    sent_blocks = {soak._key(b) for frame in sent for b in frame}
     decoder = pixy1.Decoder(link)
-    assert all(soak._key(b) in sent_blocks and decoder.block_ok(b) for frame in got for b in frame.blocks)
+    assert all(decoder.block_ok(b) for frame in got for b in frame.blocks)
+    if not changes:
+        assert [list(frame.blocks) for frame in got] == sent
 
 
 # --------------------------------------------------------------------------- endless input
