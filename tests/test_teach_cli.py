@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 import pyxy
+from conftest import DATA
 from pyxy.cli import main
 from pyxy.teach import teach
 
@@ -89,7 +90,10 @@ def test_teach_point_creates_the_file_and_reports(
     assert sig.label == "ball"
     assert sig.wraps
     assert sig == teach(scene(), point=(70, 75), label="ball")
-    assert re.search(r"signature 1 'ball': hue \d+\.\.\d+ \(wraps through 0\), saturation \d+\.\.\d+", captured.out)
+    assert re.search(
+        r"signature 1 'ball': red, hue \d+\.\.\d+ \(wraps through 0\), saturation \d+\.\.\d+", captured.out
+    )
+    assert re.search(r"selects \d+% of the region and 0\.0% of the rest of the image; the largest block", captured.out)
     # 60x50 = 3000 px of 64000: 4.7 %, in one block.
     assert "selects 4.7% of the 320x200 px image (3000 px) in 1 block" in captured.out
     assert "largest block 60x50 px" in captured.out
@@ -409,3 +413,36 @@ def test_progress_line_format(capsys: pytest.CaptureFixture[str]) -> None:
     assert err.endswith("\r")
     _Progress(enabled=False, total=10).update(5, final=True)
     assert capsys.readouterr().err == ""
+
+
+def test_teach_reports_the_region_and_the_rest_and_narrows_against_the_rest(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The issue's case: a box around a red saucer on red-brown wood."""
+    coffee = str(DATA / "coffee.png")
+    out = tmp_path / "sigs.json"
+    assert main(["teach", coffee, "--roi", "76,69,405,320", "--out", str(out)]) == 0
+    narrowed = capsys.readouterr()
+    assert "signature 1: red, hue 216..10" in narrowed.out
+    assert re.search(
+        r"selects 53% of the region and 1\.1% of the rest of the image; the largest block is 1\.0x", narrowed.out
+    )
+    assert "(narrowed to reject the rest of the image)" in narrowed.out
+    assert "warning" not in narrowed.err
+    assert main(["teach", coffee, "--roi", "76,69,405,320", "--out", str(out), "--no-negatives", "--json"]) == 0
+    record = json.loads(capsys.readouterr().out)
+    assert record["narrowed"] is False
+    assert record["rest_share"] > 0.5
+    assert record["rest_is"] == "rest"
+    assert record["colour"] == "red"
+    assert main(["teach", coffee, "--roi", "76,69,405,320", "--out", str(out), "--no-negatives"]) == 0
+    plain = capsys.readouterr()
+    assert "warning: the signature also selects 78% of the rest of the image" in plain.err
+    assert "teach from a box inside the object" in plain.err
+
+
+def test_teach_warns_when_the_roi_is_clipped(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    red = tmp_path / "red.png"
+    assert cv2.imwrite(str(red), np.full((200, 320, 3), (36, 28, 200), np.uint8))  # BGR: red
+    assert main(["teach", str(red), "--roi", "300,180,35,40", "--out", str(tmp_path / "s.json")]) == 0
+    assert "reaches outside the 320x200 image: taught from the 400 px inside it, not 1400" in capsys.readouterr().err

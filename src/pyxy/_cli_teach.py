@@ -3,7 +3,10 @@
 Data flow::
 
     IMAGE --read_image--> RGB frame
-    --roi X,Y,W,H | --point X,Y --pyxy.teach.teach--> Signature (label, range)
+    --roi X,Y,W,H | --point X,Y --pyxy.teach.teach(report=True)--> Signature
+        (label, range; narrowed against the rest of the image unless
+        --no-negatives), the shares of the region and of the rest it selects,
+        the largest block against the region, advice (warnings on stderr)
     --out FILE --check_out_file (before anything else: a writable folder, not a folder)
         --SignatureSet.load (a new set if the file is missing; a PixyMon .prm, by its
           content, is refused: --firmware teaches into one)
@@ -123,6 +126,11 @@ def _teach_arguments(parser: argparse.ArgumentParser) -> None:
         "--no-color-code unmarks it (default: keep the slot's)",
     )  # fmt: skip
     parser.add_argument(
+        "--negatives", action=argparse.BooleanOptionalAction, default=True,
+        help="use the pixels that are not the object to narrow the signature when the box learnt from the "
+        "region selects more than 2%% of them (default); --no-negatives learns from the region alone, as PixyMon",
+    )  # fmt: skip
+    parser.add_argument(
         "--preview", metavar="PATH", default=None,
         help="also write the image with the selected pixels in colour and the rest dimmed to grey (.png, ...)",
     )  # fmt: skip
@@ -208,7 +216,7 @@ def teach_verb(args: argparse.Namespace, console: Console) -> int:
     """The ``teach`` verb (see the module docstring)."""
     from pyxy.color import classify
     from pyxy.pipeline import Pipeline
-    from pyxy.teach import sample_region, teach
+    from pyxy.teach import teach
 
     sigs, existed = _load_or_new(args.out)
     if args.preview is not None:
@@ -220,13 +228,13 @@ def teach_verb(args: argparse.Namespace, console: Console) -> int:
     label = args.label if args.label is not None else (old.label if old is not None else "")
     flag, region_arg = ("--roi", {"roi": args.roi}) if args.roi is not None else ("--point", {"point": args.point})
     try:
-        region = sample_region(frame, **region_arg)
-        sig = teach(frame, **region_arg, range=args.range, label=label)
+        taught = teach(frame, **region_arg, range=args.range, label=label, discriminate=args.negatives, report=True)
     except TeachError as exc:
         shown = ",".join(map(str, args.roi if args.roi is not None else args.point))
         raise UsageError(
             f"{flag} {shown}", str(exc), f"the image is {cols}x{rows} px; choose a region on a coloured object"
         ) from None
+    sig, region = taught.signature, taught.region
     color_code = args.color_code if args.color_code is not None else (old is not None and old.color_code)
     if color_code:
         sig = replace(sig, color_code=True)
@@ -269,6 +277,13 @@ def teach_verb(args: argparse.Namespace, console: Console) -> int:
             "sample_px": n_sample,
             "selected_px": n_selected,
             "selected_share": round(share, 6),
+            "colour": taught.colour,
+            "region_share": round(taught.region_share, 6),
+            "rest_share": round(taught.rest_share, 6),
+            "rest_is": taught.negatives,
+            "largest_block_ratio": None if taught.largest_block_ratio is None else round(taught.largest_block_ratio, 3),
+            "narrowed": taught.narrowed,
+            "notes": list(taught.notes),
             "blocks": len(blocks),
             "largest_block": None if not len(blocks) else list(blocks[0].bbox),
             "out": args.out,
@@ -277,7 +292,9 @@ def teach_verb(args: argparse.Namespace, console: Console) -> int:
         console.record(record)
     else:
         name = f" {sig.label!r}" if sig.label else ""
-        console.result(f"signature {slot}{name}: {_describe(sig)}")
+        console.result(f"signature {slot}{name}: {taught.colour}, {_describe(sig)}")
+        how = "narrowed to reject the rest of the image" if taught.narrowed else "taught from the region"
+        console.result(f"{taught.summary()} ({how})")
         largest = ""
         if len(blocks):
             b = blocks[0]
@@ -286,6 +303,8 @@ def teach_verb(args: argparse.Namespace, console: Console) -> int:
             f"selects {share:.1%} of the {cols}x{rows} px image ({n_selected} px) in {len(blocks)} "
             f"block{'s' if len(blocks) != 1 else ''}{largest}; taught from {n_sample} px ({flag[2:]})"
         )
+    for note in taught.notes:
+        console.warn(note)
     where = "updated" if existed else "created"
     console.info(f"{action} slot {slot} in {args.out} ({where}; slots {', '.join(map(str, sigs))})")
     if args.preview is not None:

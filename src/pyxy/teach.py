@@ -388,13 +388,19 @@ class TeachResult:
     negatives: Negatives
     #: True when the box was narrowed to reject the negatives (module docstring).
     narrowed: bool
+    #: Hue of the region's dominant colour (0..256, fractional; the median of its chroma vectors).
+    dominant_hue: float = 0.0
     #: Warnings: a region clipped to the image, a signature that selects much of the rest.
     notes: tuple[str, ...] = ()
 
     @property
     def colour(self) -> str:
-        """The taught hue's everyday name (``"orange"``; see :func:`hue_name`): a mirrored BGR teach shows here."""
-        return hue_name(self.signature.hue)
+        """The everyday name of the region's dominant hue (``"orange"``; see :func:`hue_name`).
+
+        A frame in BGR order taught as RGB shows here: an orange ball comes out blue.
+        """
+        hue = round(self.dominant_hue) % 256
+        return hue_name((hue, hue))
 
     def summary(self) -> str:
         """One sentence: ``selects 92 % of the region and 1.3 % of the rest of the image; ...``."""
@@ -605,7 +611,7 @@ def teach(
         for note in notes:
             warnings.warn(note, TeachWarning, stacklevel=2)
         return sig
-    return _report(frame, sig, region, negatives, negatives_are, narrowed, tuple(notes))
+    return _report(frame, sig, region, negatives, negatives_are, narrowed, tuple(notes), dom_h)
 
 
 def _negatives(
@@ -665,6 +671,7 @@ def _report(
     negatives_are: Negatives,
     narrowed: bool,
     notes: tuple[str, ...],
+    dominant_hue: float,
 ) -> TeachResult:
     from pyxy.color import classify
     from pyxy.pipeline import Pipeline
@@ -687,6 +694,7 @@ def _report(
         largest_block_ratio=largest,
         negatives=negatives_are,
         narrowed=narrowed,
+        dominant_hue=dominant_hue,
         notes=notes,
     )
     if rest_share > REST_WARN:
