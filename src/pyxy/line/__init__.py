@@ -21,6 +21,10 @@ Modules: :mod:`~pyxy.line.vision`, :mod:`~pyxy.line.decision`,
 :mod:`~pyxy.line.camera`, :mod:`~pyxy.line.follower`,
 :mod:`~pyxy.line.simulator`, :mod:`~pyxy.line.report` (with :mod:`~pyxy.line.figures`;
 imported on demand, it is not needed to follow a line).
+
+:mod:`~pyxy.line.pixy2` is the other way to follow a line: Pixy2's own line
+program, exact to its firmware (:class:`LineTracker`: vectors, intersections,
+barcodes, the primary vector and turns, the 0x31 reply bytes).
 """
 
 from pyxy.line.camera import LIGHTINGS, Camera, Lighting, lighting
@@ -38,6 +42,7 @@ from pyxy.line.gait import (
     gait,
     servo_angles,
 )
+from pyxy.line.pixy2 import LineFeatures, LineParams, LineTracker
 from pyxy.line.robot import PAPER_ROBOT, SPLAYED_ROBOT, Robot, step_motion
 from pyxy.line.simulator import LineRun, simulate
 from pyxy.line.tracks import LINE_WIDTH, TRACKS, Track, track
@@ -63,8 +68,11 @@ __all__ = [
     "Decision",
     "Keyframe",
     "Lighting",
+    "LineFeatures",
     "LineFollower",
+    "LineParams",
     "LineRun",
+    "LineTracker",
     "Method",
     "Robot",
     "Track",
