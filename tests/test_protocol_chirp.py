@@ -546,3 +546,18 @@ def test_session_unknown_names_stale_answers_and_misuse() -> None:
     assert session.receive_data(xdata) == [decode_message(xdata)]
     session.call(5)
     assert session.pending == Call(5)
+
+
+def test_next_read_size_follows_the_transfers() -> None:
+    decoder = Decoder()
+    assert decoder.next_read_size == 64
+    wire = encode_message(Response(0, (chirp.ints8(bytes(1000)),)))
+    decoder.feed(wire[:64])
+    assert decoder.next_read_size == len(wire) - 64
+    decoder.feed(wire[64:100])
+    assert decoder.next_read_size == len(wire) - 100
+    assert len(decoder.feed(wire[100:])) == 1
+    assert decoder.next_read_size == 64
+    short = encode_message(Response(0))
+    decoder.feed(short[:20])  # a byte stream split inside the filler
+    assert decoder.next_read_size == 44

@@ -466,6 +466,24 @@ class Decoder:
         """Bytes held back: a message not complete yet, or up to 3 bytes that may begin a start code."""
         return len(self._buf)
 
+    @property
+    def next_read_size(self) -> int:
+        """How many bytes to ask a USB link for next, so that a read never runs into the next message.
+
+        64 (one first transfer) between messages; the rest of a long
+        message once its header is in (the spec's §1.6: ``length - 52``
+        after the first 64 bytes); the filler or header bytes still owed
+        on a byte stream.
+        """
+        if self._skip:
+            return self._skip
+        buf = self._buf
+        if len(buf) >= HEADER_SIZE and buf[:4] == _START:
+            length = struct.unpack_from("<I", buf, 8)[0]
+            if length <= self._max_length:
+                return max(1, message_size(length) - len(buf))
+        return max(1, CHUNK_SIZE - len(buf))
+
     def feed(self, data: BytesLike) -> list[Message | Malformed]:
         """Add bytes; return the messages (and :class:`Malformed` reports) completed so far, in order.
 
