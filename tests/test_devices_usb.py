@@ -19,6 +19,7 @@ import pytest
 pytest.importorskip("usb.core")
 
 from pyxy import Block
+from pyxy.devices import Pixy2
 from pyxy.devices.chirp import ChirpCamera, ChirpHost, SerPacketLink, open_pixy2_usb, pixy2_over_chirp
 from pyxy.devices.emulator import Pixy2Device
 from pyxy.devices.links import Link, LoopbackLink
@@ -197,7 +198,7 @@ def test_parameters_read_and_written(camera: EmulatedPixy, host: ChirpHost) -> N
 
 def test_pixy2_client_over_usb(camera: EmulatedPixy, backend: PixyBackend) -> None:
     model_device: Pixy2Device = camera.model.device
-    with open_pixy2_usb(backend=backend, timeout=TIMEOUT) as pixy:
+    with Pixy2.open_usb(backend=backend, timeout=TIMEOUT) as pixy:
         assert isinstance(pixy.link, SerPacketLink)
         assert pixy.get_version() == model_device.version
         assert pixy.get_resolution() == (316, 208)
@@ -222,6 +223,11 @@ def test_pixy2_client_over_usb(camera: EmulatedPixy, backend: PixyBackend) -> No
         assert pixy.get_main_features() == pixy2.FeaturesReply()
     assert not camera.model.connected
     assert camera.violations == []
+
+
+def test_open_pixy2_usb_refuses_a_pixy1() -> None:
+    with pytest.raises(DeviceError, match="Pixy 1"):
+        open_pixy2_usb(backend=PixyBackend([EmulatedPixy(model=ChirpModel(pixy2=False))]), timeout=TIMEOUT)
 
 
 def test_pixy2_device_errors_are_device_errors(camera: EmulatedPixy, host: ChirpHost) -> None:
@@ -314,7 +320,7 @@ def test_chirp_host_over_a_byte_stream() -> None:
     thread = threading.Thread(target=_serve, args=(device_end, model, stop), daemon=True)
     thread.start()
     try:
-        pixy = pixy2_over_chirp(host_end, timeout=1.0)
+        pixy = Pixy2.over_chirp(host_end, timeout=1.0)
         assert pixy.get_version() == model.device.version
         frame = ChirpCamera(pixy.link.host).get_raw_frame()  # type: ignore[attr-defined]
         np.testing.assert_array_equal(frame.pixels, model.bayer)

@@ -5,20 +5,27 @@ Data flow::
     Pixy2 client:  request packet --pixy2.encode--> link.write
                    link.read --pixy2.Parser--> reply packet (retries, errors, timeouts here)
     Pixy1Reader:   link.read --pixy1.Decoder--> frames; commands --encode_command--> link.write
+    USB:           UsbLink (pyusb) --ChirpHost (chirp.Session)--> calls; Pixy2 through SerPacketLink (ser_packet);
+                   ChirpCamera: raw frames, parameters
 
-The optional parts (pyserial, spidev, smbus2) load when a link is opened;
+The optional parts (pyserial, spidev, smbus2, pyusb) load when a link is opened;
 a missing one raises :class:`pyxy.errors.MissingExtraError` naming the extra.
 """
 
 from __future__ import annotations
 
+from pyxy.devices.chirp import ChirpCamera, ChirpHost, ChirpHostStats, SerPacketLink
 from pyxy.devices.links import EXTRAS, PIXY_I2C_ADDRESS, FdLink, I2cLink, Link, LoopbackLink, SerialLink, SpiLink
 from pyxy.devices.pixy1 import Pixy1Reader
 from pyxy.devices.pixy2 import Pixy2, Pixy2Stats
+from pyxy.devices.usb import UsbCameraInfo, UsbLink, list_cameras
 
 __all__ = [
     "EXTRAS",
     "PIXY_I2C_ADDRESS",
+    "ChirpCamera",
+    "ChirpHost",
+    "ChirpHostStats",
     "FdLink",
     "I2cLink",
     "Link",
@@ -26,6 +33,10 @@ __all__ = [
     "Pixy1Reader",
     "Pixy2",
     "Pixy2Stats",
+    "SerPacketLink",
     "SerialLink",
     "SpiLink",
+    "UsbCameraInfo",
+    "UsbLink",
+    "list_cameras",
 ]

@@ -199,6 +199,24 @@ class Pixy2:
         """A Pixy2 on ``/dev/i2c-{bus}`` at ``address`` (smbus2, extra ``i2c``)."""
         return cls(I2cLink(bus, address), timeout=timeout, drain=False, read_size=32)
 
+    @classmethod
+    def over_chirp(cls, link: Link, timeout: float = 1.0) -> Pixy2:
+        """A Pixy2 on a link carrying Chirp, the USB protocol (a UsbLink, or a pty serving the same bytes).
+
+        Every request goes through the ``ser_packet`` procedure (see
+        :func:`pyxy.devices.chirp.pixy2_over_chirp`).
+        """
+        from pyxy.devices.chirp import pixy2_over_chirp  # chirp imports this module
+
+        return pixy2_over_chirp(link, timeout=timeout)
+
+    @classmethod
+    def open_usb(cls, timeout: float = 1.0, *, backend: Any = None) -> Pixy2:
+        """The first Pixy2 on USB (pyusb, extra ``usb``): ``Pixy2.over_chirp(UsbLink.find())``."""
+        from pyxy.devices.chirp import open_pixy2_usb
+
+        return open_pixy2_usb(timeout=timeout, backend=backend)
+
     def close(self) -> None:
         """Close the link."""
         self.link.close()
