@@ -13,9 +13,9 @@ Data flow::
         worker thread: FrameSource.next_frame --StudioState.process--> blocks, display frame
                        --JPEG (downscaled past MAX_WIDTH px)--> one binary message:
                        4-byte big-endian header length, the JSON header, the JPEG
-        --> each page that has credit (it sends {"type": "ready"} after drawing a frame;
-            at most CREDITS frames in flight per page, so a slow page skips frames
-            instead of queueing them)
+        --> the newest frame, to each page as soon as it has credit (it sends {"type": "ready"}
+            after drawing a frame; at most CREDITS frames in flight per page, so a slow page
+            skips frames instead of queueing them, and a fast one never waits a tick)
     page text message (JSON) --worker thread: StudioState.handle--> {"type": "reply"} to that page,
         {"type": "state"} to every page when something changed; anything malformed or
         refused --> {"type": "error", "message": ...} to that page, and the server goes on
@@ -85,10 +85,12 @@ _HEADERS = {
 
 @dataclass(eq=False)
 class _Page:
+    """One open page: its socket, its credit, and the newest frame number it was sent."""
+
     ws: web.WebSocketResponse
     credits: int = CREDITS
-    sending: bool = False
-    sent: int = field(default=0)
+    last_sent: int = 0
+    wake: asyncio.Event = field(default_factory=asyncio.Event)
 
 
 def _asset(name: str) -> bytes:
@@ -133,6 +135,7 @@ class StudioServer:
         self._number = 0
         self._sent_times: collections.deque[float] = collections.deque(maxlen=120)
         self._jpeg_cache: tuple[Any, Any, bytes] | None = None
+        self._latest: tuple[int, bytes] = (0, b"")
 
     # ----------------------------------------------------------------------- lifecycle
 
@@ -259,6 +262,7 @@ class StudioServer:
         await ws.prepare(request)
         page = _Page(ws)
         self._pages.add(page)
+        sender = asyncio.get_running_loop().create_task(self._sender(page))
         try:
             await self._send(page, await self._work(self._snapshot))
             if len(self._pages) > 1:
@@ -272,7 +276,23 @@ class StudioServer:
                     break
         finally:
             self._pages.discard(page)
+            sender.cancel()
         return ws
+
+    async def _sender(self, page: _Page) -> None:
+        """Send ``page`` the newest frame whenever it has credit and has not had that frame yet."""
+        while not page.ws.closed:
+            await page.wake.wait()
+            page.wake.clear()
+            while page.credits > 0 and self._latest[0] > page.last_sent and not page.ws.closed:
+                number, data = self._latest
+                page.credits -= 1
+                page.last_sent = number
+                try:
+                    await page.ws.send_bytes(data)
+                except (ConnectionError, RuntimeError):
+                    self._pages.discard(page)
+                    return
 
     async def _on_text(self, page: _Page, text: str) -> None:
         try:
@@ -286,6 +306,7 @@ class StudioServer:
         kind = message.get("type") if isinstance(message, dict) else None
         if kind == "ready":
             page.credits = min(CREDITS, page.credits + 1)
+            page.wake.set()
             return
         try:
             if kind == "source":
@@ -303,11 +324,11 @@ class StudioServer:
             traceback.print_exc(file=sys.stderr)
             await self._send(page, _error(ident, kind, f"internal error ({type(exc).__name__}: {exc})"))
             return
-        await self._send(page, {"type": "reply", "id": ident, "request": kind, "ok": True, **fields})
-        if changed:
+        if changed:  # the new state first: a page that has the reply has the state it led to
             snapshot = await self._work(self._snapshot)
             for other in list(self._pages):
                 await self._send(other, snapshot)
+        await self._send(page, {"type": "reply", "id": ident, "request": kind, "ok": True, **fields})
 
     def _control(self, action: Any) -> None:
         if not isinstance(action, str):
@@ -344,11 +365,11 @@ class StudioServer:
                     await asyncio.sleep(0.05)
                     deadline = loop.time()
                     continue
-                data, notices = await self._work(self._next_message)
+                number, data, notices = await self._work(self._next_message)
                 for text in notices:
                     await self._notice(text)
                     await self._broadcast_state()
-                await self._deliver(data)
+                self._deliver(number, data)
             except asyncio.CancelledError:
                 raise
             except Exception as exc:  # the loop must survive anything a frame does
@@ -367,18 +388,11 @@ class StudioServer:
         for page in list(self._pages):
             await self._send(page, snapshot)
 
-    async def _deliver(self, data: bytes) -> None:
-        ready = [p for p in self._pages if p.credits > 0 and not p.ws.closed]
-        if not ready:
-            return
+    def _deliver(self, number: int, data: bytes) -> None:
+        self._latest = (number, data)
         self._sent_times.append(time.monotonic())
-        for page in ready:
-            page.credits -= 1
-            page.sent += 1
-        results = await asyncio.gather(*(p.ws.send_bytes(data) for p in ready), return_exceptions=True)
-        for page, result in zip(ready, results, strict=True):
-            if isinstance(result, BaseException):
-                self._pages.discard(page)
+        for page in self._pages:
+            page.wake.set()
 
     def _fps(self) -> float:
         times = self._sent_times
@@ -389,7 +403,7 @@ class StudioServer:
             return 0.0
         return (len(recent) - 1) / max(recent[-1] - recent[0], 1e-6)
 
-    def _next_message(self) -> tuple[bytes, list[str]]:
+    def _next_message(self) -> tuple[int, bytes, list[str]]:
         """One frame through the pipeline, as the binary message the page reads (worker thread)."""
         frame, notices = self.source.next_frame()
         self._number += 1
@@ -409,7 +423,7 @@ class StudioServer:
             "source": self.source.info(),
         }  # fmt: skip
         head = json.dumps(header).encode()
-        return struct.pack(">I", len(head)) + head + jpeg, notices
+        return self._number, struct.pack(">I", len(head)) + head + jpeg, notices
 
 
 def _error(ident: Any, request: Any, text: str) -> dict[str, Any]:

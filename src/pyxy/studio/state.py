@@ -96,6 +96,9 @@ class TeachRecord:
     how: Literal["box", "point"]
     where: tuple[int, ...]
     region_histogram: list[list[int]]
+    #: The signature as taught, and teach's own figures for it: shown until the slot is tuned.
+    taught: Signature
+    figures: tuple[float, float, float | None]
     notes: tuple[str, ...] = ()
 
 
@@ -339,8 +342,11 @@ class StudioState:
     def _figures(self, slot: int) -> dict[str, Any] | None:
         """The teach figures of ``slot`` for its current signature (None: not taught in this studio).
 
-        The same computation as ``teach(report=True)``'s, on the frame, region
-        and negatives the slot was taught from, so tuning shows its effect.
+        As taught: ``teach(report=True)``'s own figures. Once tuned, the same
+        computation on the frame, region and negatives the slot was taught
+        from, so each slider shows its effect (for a box drawn inside an
+        object the negatives leave out the object as the taught signature
+        found it, see :func:`_negatives`, close to but not exactly teach's).
         """
         record = self.records.get(slot)
         if record is None or slot not in self.signatures:
@@ -356,22 +362,26 @@ class StudioState:
     def _compute_figures(self, sig: Signature, record: TeachRecord) -> dict[str, Any]:
         from pyxy.pipeline import Pipeline
 
-        selected = self._accepts(record.frame, sig)
-        n_region = int(np.count_nonzero(record.region))
-        n_neg = int(np.count_nonzero(record.negatives))
-        region_share = float(np.count_nonzero(selected & record.region)) / max(1, n_region)
-        rest_share = float(np.count_nonzero(selected & record.negatives)) / n_neg if n_neg else 0.0
-        rows, cols = np.nonzero(record.region)
-        region_box = (int(rows.max()) - int(rows.min()) + 1) * (int(cols.max()) - int(cols.min()) + 1)
-        blocks = Pipeline({1: replace(sig, color_code=False)}, max_blocks=1).process(record.frame)
-        largest = None if not len(blocks) else blocks[0].width * blocks[0].height / region_box
+        tuned = replace(sig, label="", color_code=False) != replace(record.taught, label="", color_code=False)
+        if not tuned:
+            region_share, rest_share, largest = record.figures
+        else:
+            selected = self._accepts(record.frame, sig)
+            n_region = int(np.count_nonzero(record.region))
+            n_neg = int(np.count_nonzero(record.negatives))
+            region_share = float(np.count_nonzero(selected & record.region)) / max(1, n_region)
+            rest_share = float(np.count_nonzero(selected & record.negatives)) / n_neg if n_neg else 0.0
+            rows, cols = np.nonzero(record.region)
+            region_box = (int(rows.max()) - int(rows.min()) + 1) * (int(cols.max()) - int(cols.min()) + 1)
+            blocks = Pipeline({1: replace(sig, color_code=False)}, max_blocks=1).process(record.frame)
+            largest = None if not len(blocks) else blocks[0].width * blocks[0].height / region_box
         rest = "the image outside the object" if record.negatives_are == "outside object" else "the rest of the image"
         summary = f"selects {region_share:.0%} of the region and {rest_share:.1%} of {rest}"
         summary += "; no block" if largest is None else f"; the largest block is {largest:.1f}x the region"
         return {
             "region_share": region_share, "rest_share": rest_share, "largest_block_ratio": largest,
             "negatives": record.negatives_are, "summary": summary, "how": record.how, "where": list(record.where),
-            "notes": list(record.notes),
+            "notes": list(record.notes), "tuned": tuned,
         }  # fmt: skip
 
     # ----------------------------------------------------------------------- messages
@@ -444,7 +454,8 @@ class StudioState:
         self.selected = slot
         self.records[slot] = TeachRecord(
             frame=frame, region=result.region, negatives=_negatives(result), negatives_are=result.negatives,
-            how=how, where=where, region_histogram=_wheel_histogram(frame, result.region), notes=result.notes,
+            how=how, where=where, region_histogram=_wheel_histogram(frame, result.region), taught=signature,
+            figures=(result.region_share, result.rest_share, result.largest_block_ratio), notes=result.notes,
         )  # fmt: skip
         self._changed()
         return Reply({"summary": result.summary(), "colour": result.colour, "notes": list(result.notes)}, True)
@@ -574,7 +585,7 @@ def _dim_except(frame: np.ndarray, mask: np.ndarray) -> np.ndarray:
     import cv2
 
     out: np.ndarray = cv2.convertScaleAbs(frame, alpha=_OVERLAY_DIM)
-    np.copyto(out, frame, where=mask[:, :, None])
+    cv2.copyTo(frame, mask.view(np.uint8), out)  # numpy's copyto(where=) takes ten times as long
     return out
 
 

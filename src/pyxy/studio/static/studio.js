@@ -16,7 +16,7 @@
   const TRAIL = 30;
   const studio = (window.studio = {
     framesShown: 0, lastFrame: null, state: null, drawn: [], errors: [], replies: [], notices: [],
-    connected: false, pageFps: 0,
+    connected: false, pageFps: 0, timing: { decode_ms: 0, draw_ms: 0, info_ms: 0 },
   });
   let ws = null;
   let nextId = 1;
@@ -78,11 +78,14 @@
     const length = new DataView(buffer).getUint32(0);
     const head = JSON.parse(new TextDecoder().decode(new Uint8Array(buffer, 4, length)));
     const blob = new Blob([new Uint8Array(buffer, 4 + length)], { type: "image/jpeg" });
+    const arrived = performance.now();
     createImageBitmap(blob).then((bmp) => {
       if (bitmap) bitmap.close();
       bitmap = bmp;
       header = head;
+      const decoded = performance.now();
       draw();
+      const drawn = performance.now();
       studio.framesShown += 1;
       studio.lastFrame = head;
       const now = performance.now();
@@ -90,6 +93,10 @@
       while (shownTimes.length && shownTimes[0] < now - 2000) shownTimes.shift();
       studio.pageFps = shownTimes.length > 1 ? (shownTimes.length - 1) * 1000 / (now - shownTimes[0]) : 0;
       frameInfo(head);
+      const t = studio.timing;
+      t.decode_ms = 0.9 * t.decode_ms + 0.1 * (decoded - arrived);
+      t.draw_ms = 0.9 * t.draw_ms + 0.1 * (drawn - decoded);
+      t.info_ms = 0.9 * t.info_ms + 0.1 * (performance.now() - drawn);
       send({ type: "ready" });
     }).catch(() => send({ type: "ready" }));
   }
@@ -312,7 +319,7 @@
     $("rest-share").textContent = taught ? `${(taught.rest_share * 100).toFixed(1)} %` : "\u2013";
     $("rest-name").textContent = taught && taught.negatives === "outside object" ? "the image outside the object" : "the rest of the image";
     $("largest").textContent = taught && taught.largest_block_ratio !== null ? `${taught.largest_block_ratio.toFixed(2)}x` : "\u2013";
-    $("summary").textContent = taught ? taught.summary : slot.set ? "not taught in this studio: teach it to see the figures" : "";
+    $("summary").textContent = taught ? taught.summary + (taught.tuned ? " (tuned: recomputed on the frame it was taught from)" : "") : slot.set ? "not taught in this studio: teach it to see the figures" : "";
     $("notes").replaceChildren(...(taught ? taught.notes : []).map((n) => { const li = document.createElement("li"); li.textContent = n; return li; }));
     // Pipeline options.
     const o = state.options;
