@@ -18,13 +18,21 @@ import pytest
 
 pytest.importorskip("usb.core")
 
-from pyxy import Block
+from pyxy import Block, Blocks
 from pyxy.devices import Pixy2
-from pyxy.devices.chirp import ChirpCamera, ChirpHost, SerPacketLink, open_pixy2_usb, pixy2_over_chirp
+from pyxy.devices.chirp import (
+    ChirpCamera,
+    ChirpHost,
+    SerPacketLink,
+    blocks_from_xdata,
+    open_pixy2_usb,
+    pixy2_over_chirp,
+)
 from pyxy.devices.emulator import Pixy2Device
 from pyxy.devices.links import Link, LoopbackLink
 from pyxy.devices.usb import UDEV_RULE, UsbLink, list_cameras, udev_rule_path
 from pyxy.errors import DeviceError, DeviceNotFound, DevicePermissionError, DeviceTimeout, PyxyError
+from pyxy.firmware import FirmwareSignature, Params, write_prm
 from pyxy.protocol import chirp, pixy2
 from usb_backend import ChirpModel, EmulatedPixy, PixyBackend
 
@@ -191,6 +199,59 @@ def test_parameters_read_and_written(camera: EmulatedPixy, host: ChirpHost) -> N
         device.set_param("fwver", 1)
     with pytest.raises(ValueError, match="does not fit"):
         device.set_param("Min block area", "many")
+
+
+def test_signatures_to_and_from_the_camera(camera: EmulatedPixy, host: ChirpHost, tmp_path: Path) -> None:
+    device = ChirpCamera(host)
+    assert device.get_signatures() == (FirmwareSignature.unset(),) * 7
+    red = FirmwareSignature(2000, 9000, 5500, -6000, -1000, -3500, rgb=0xFF0000)
+    device.set_signatures({1: red}, ranges=[2.5] * 7, labels=["red"])
+    assert device.get_signatures()[0] == red
+    assert device.get_param("Signature 1 range") == 2.5
+    assert device.get_param("Signature label 1") == "red"
+    reloads = camera.model.reloads
+    # a .prm as `pyxy teach --firmware` writes it
+    green = FirmwareSignature(-5000, -1000, -3000, -4000, 1000, -1500, rgb=0x00FF00)
+    path = tmp_path / "sigs.prm"
+    write_prm(path, {2: green}, Params(signature_ranges=4.0, min_block_area=33, max_blocks=50), ["", "lime"])
+    device.upload_prm(path)
+    assert device.get_signatures()[:2] == (FirmwareSignature.unset(), green)
+    assert device.get_param("Min block area") == 33
+    assert device.get_param("Max blocks") == 50
+    assert device.get_param("Signature 2 range") == 4.0
+    assert device.get_param("Signature label 2") == "lime"  # Pixy2 creates labels on prm_set
+    assert camera.model.reloads == reloads + 1  # one reload for the whole upload
+
+
+def test_pixy1_blocks_arrive_as_xdata() -> None:
+    camera = EmulatedPixy(model=ChirpModel(pixy2=False))
+    with UsbLink.find(backend=PixyBackend([camera])) as usb_link:
+        device = ChirpCamera(ChirpHost(usb_link, timeout=TIMEOUT, hint_interest=True))
+        assert camera.model.hint_interest
+        normal = [1, 10, 30, 20, 40, 2, 100, 110, 5, 9]  # signature, left, right, top, bottom
+        code = [0o12, 50, 70, 60, 64, 45]  # and an angle
+        message = chirp.XData(
+            (
+                chirp.type_hint("CCB2"),
+                chirp.hinted(chirp.int8(1)),
+                chirp.hinted(chirp.int16(320)),
+                chirp.hinted(chirp.int16(200)),
+                chirp.ints16(normal),
+                chirp.ints16(code),
+            )
+        )
+        camera.queue(chirp.encode_message(chirp.XData((chirp.type_hint("TEXT"), chirp.hinted(chirp.string("hi"))))))
+        camera.queue(chirp.encode_message(message))
+        blocks = device.get_pixy1_blocks()
+        assert [(b.signature, b.x, b.y, b.width, b.height, b.angle) for b in blocks] == [
+            (0o12, 60, 62, 20, 4, 45),
+            (1, 20, 30, 20, 20, 0),
+            (2, 105, 7, 10, 4, 0),
+        ]
+        # the same arrays without the hints, as a plain host gets them
+        assert blocks_from_xdata(chirp.XData((chirp.ints16(normal),))) == Blocks.from_blocks(list(blocks)[1:])
+        with pytest.raises(DeviceTimeout, match="block message"):
+            device.get_pixy1_blocks(timeout=0.05)
 
 
 # --------------------------------------------------------------------------- Pixy2's serial requests through ser_packet

@@ -66,12 +66,16 @@ class ChirpModel:
         if not self.params:
             self.params = {
                 "Min block area": chirp.encode_blob([chirp.int32(20)]),
+                "Min brightness": chirp.encode_blob([chirp.float32(0.2)]),
+                "Max blocks": chirp.encode_blob([chirp.int16(100)]),
+                "Color code mode": chirp.encode_blob([chirp.int8(1)]),
                 "Camera brightness" if self.pixy2 else "Camera Brightness": chirp.encode_blob([chirp.int8(50)]),
-                "Signature 1 range": chirp.encode_blob([chirp.float32(3.5)]),
-                "Signature label 1": chirp.encode_blob([chirp.string("")]),
-                "signature1": chirp.encode_blob([chirp.ints8(bytes(32))]),
                 "fwver": chirp.encode_blob([chirp.int16(3), chirp.int16(0), chirp.int16(18)]),
             }
+            for slot in range(1, 8):
+                self.params[f"signature{slot}"] = chirp.encode_blob([chirp.ints8(bytes(32))])
+                self.params[f"Signature {slot} range"] = chirp.encode_blob([chirp.float32(3.5)])
+            self.params["Signature label 1"] = chirp.encode_blob([chirp.string("")])
         procs: dict[str, Callable[..., chirp.Response]] = {
             "version": self._version,
             "stop": self._stop,
@@ -151,7 +155,7 @@ class ChirpModel:
         return chirp.Response(-1) if blob is None else chirp.Response(0, (chirp.ints8(blob),))
 
     def _prm_set(self, name: chirp.String, blob: chirp.Array) -> chirp.Response:
-        if name.text not in self.params:
+        if name.text not in self.params and not (self.pixy2 and name.text.startswith("Signature label")):
             return chirp.Response(-1)
         self.params[name.text] = blob.data
         return chirp.Response(0)

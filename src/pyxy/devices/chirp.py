@@ -27,19 +27,33 @@ and reads the replies, unchanged, so whatever that client does (retries on
 
 from __future__ import annotations
 
+import os
 import time
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass
 from types import TracebackType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+from pyxy.blocks import Block, Blocks
 from pyxy.devices.links import Link
 from pyxy.devices.pixy2 import Pixy2
 from pyxy.devices.usb import UsbLink
 from pyxy.errors import DeviceError, DeviceTimeout, ParameterError, ProtocolError
 from pyxy.protocol import chirp
 
-__all__ = ["ChirpCamera", "ChirpHost", "ChirpHostStats", "SerPacketLink", "open_pixy2_usb", "pixy2_over_chirp"]
+if TYPE_CHECKING:
+    from pyxy.firmware import FirmwareSignature, PrmFile
+
+__all__ = [
+    "ChirpCamera",
+    "ChirpHost",
+    "ChirpHostStats",
+    "SerPacketLink",
+    "blocks_from_xdata",
+    "open_pixy2_usb",
+    "pixy2_over_chirp",
+]
 
 
 # --------------------------------------------------------------------------- the Chirp host
@@ -371,6 +385,55 @@ def open_pixy2_usb(*, timeout: float = 1.0, backend: Any = None, reset: bool | N
 # --------------------------------------------------------------------------- the camera's own procedures
 
 
+#: The colour parameters a .prm carries besides signatures: camera parameter id -> pyxy.firmware.Params field.
+_PRM_SCALARS = {
+    "Min brightness": "min_brightness",
+    "Color code multiplier": "color_code_multiplier",
+    "Color code mode": "color_code_mode",
+    "Signature teach threshold": "teach_threshold",
+    "Max blocks": "max_blocks",
+    "Max blocks per signature": "max_blocks_per_signature",
+    "Min block area": "min_block_area",
+}
+
+
+def blocks_from_xdata(message: chirp.XData) -> Blocks | None:
+    """The blocks of a Pixy 1 block message (``CCB1``/``CCB2``, or the same two arrays without the hints), else None.
+
+    As libpixyusb reads them (spec §6.1): INTS16 arrays of 5-word normal
+    blocks (signature, left, right, top, bottom) and 6-word colour-code
+    blocks (the same and the angle); width = right - left, height = bottom -
+    top, x = left + width // 2, y = top + height // 2; colour codes first.
+    """
+    if message.fourcc not in (None, "CCB1", "CCB2"):
+        return None
+    arrays = [v for v in message.values if isinstance(v, chirp.Array)]
+    plain = [v for v in message.values if not isinstance(v, chirp.Array) and not v.code & 0x40]
+    if plain or not 1 <= len(arrays) <= 2 or any(a.code & ~0x40 != chirp.TypeCode.INTS16 for a in arrays):
+        return None
+    groups = [(arrays[0], 5)] + ([(arrays[1], 6)] if len(arrays) == 2 else [])
+    if any(a.count % words for a, words in groups):
+        return None
+    blocks: list[Block] = []
+    for array, words in reversed(groups):
+        rows = array.to_numpy(signed=True).reshape(-1, words)
+        for row in rows:
+            signature, left, right, top, bottom = (int(v) for v in row[:5])
+            width, height = right - left, bottom - top
+            angle = int(row[5]) if words == 6 else 0
+            blocks.append(
+                Block(
+                    signature=signature & 0xFFFF,
+                    x=left + width // 2,
+                    y=top + height // 2,
+                    width=width,
+                    height=height,
+                    angle=angle,
+                )
+            )
+    return Blocks.from_blocks(blocks)
+
+
 def _single(values: tuple[chirp.Value, ...]) -> Any:
     plain = [_plain(v) for v in values]
     return plain[0] if len(plain) == 1 else tuple(plain)
@@ -530,6 +593,84 @@ class ChirpCamera:
         self._ok("prm_set", chirp.string(name), chirp.ints8(blob))
         if reload:
             self._ok("prm_reload")
+
+    def _set_or_create(self, name: str, value: chirp.Value) -> None:
+        # Pixy2 creates an unknown "Signature label N" on prm_set (spec §7.4); other names must exist.
+        self._ok("prm_set", chirp.string(name), chirp.ints8(chirp.encode_blob([value])))
+
+    def get_signatures(self) -> tuple[FirmwareSignature, ...]:
+        """The camera's seven colour signatures (``signature1`` .. ``signature7``), as :mod:`pyxy.firmware` ones."""
+        from pyxy.firmware import FirmwareSignature
+
+        out = []
+        for slot in range(1, 8):
+            blob = self.get_param(f"signature{slot}")
+            if not isinstance(blob, bytes) or len(blob) != 32:
+                raise DeviceError(f"signature{slot} is not a 32-byte signature: {blob!r}")
+            out.append(FirmwareSignature.from_bytes(blob))
+        return tuple(out)
+
+    def set_signatures(
+        self,
+        signatures: Any,
+        *,
+        ranges: Sequence[float] | None = None,
+        labels: Sequence[str] | None = None,
+    ) -> None:
+        """Write signatures (a mapping ``{slot: FirmwareSignature}`` or a sequence for slots 1, 2, ...) to the camera.
+
+        Every slot is written (unset ones cleared), with ``ranges`` ("Signature
+        N range") and ``labels`` when given, then ``prm_reload`` once, after
+        which the firmware rebuilds its lookup table. ``prm_set`` writes the
+        camera's flash at once: the signatures survive a power cycle.
+        """
+        from pyxy.firmware.signature import as_signature_tuple
+
+        sigs = as_signature_tuple(signatures)
+        for slot, sig in enumerate(sigs, 1):
+            self._set_or_create(f"signature{slot}", chirp.ints8(sig.to_bytes()))
+        for slot, value in enumerate(ranges or (), 1):
+            self.set_param(f"Signature {slot} range", float(value), reload=False)
+        for slot, text in enumerate(labels or (), 1):
+            self._set_or_create(f"Signature label {slot}", chirp.string(text))
+        self._ok("prm_reload")
+
+    def upload_prm(self, prm: str | os.PathLike[str] | PrmFile) -> None:
+        """Upload what a PixyMon ``.prm`` file (one from ``pyxy teach --firmware``) holds: signatures, ranges, labels.
+
+        Also the colour parameters the camera has ("Min brightness", "Min
+        block area", "Max blocks", ...); ones it does not know are skipped.
+        """
+        from pyxy.firmware import read_prm
+
+        prm_file = prm if not isinstance(prm, (str, os.PathLike)) else read_prm(prm)
+        params = prm_file.params
+        for key, attribute in _PRM_SCALARS.items():
+            try:
+                self.set_param(key, getattr(params, attribute), reload=False)
+            except DeviceError as exc:
+                if exc.code != -1:
+                    raise
+        self.set_signatures(prm_file.signatures, ranges=params.signature_ranges, labels=prm_file.labels)
+
+    def get_pixy1_blocks(self, timeout: float | None = None) -> Blocks:
+        """The latest blocks a Pixy 1 streamed as XDATA (open the host with ``hint_interest=True``).
+
+        Waits up to ``timeout`` seconds (default the host's) for a block
+        message; DeviceTimeout if none came (an empty frame sends one too).
+        """
+        wait = self.host.timeout if timeout is None else timeout
+        deadline = time.monotonic() + wait
+        latest: Blocks | None = None
+        while latest is None:
+            left = deadline - time.monotonic()
+            for message in self.host.xdata(max(0.0, left)):
+                blocks = blocks_from_xdata(message)
+                if blocks is not None:
+                    latest = blocks
+            if latest is None and left <= 0:
+                raise DeviceTimeout(f"no block message from the Pixy 1 within {wait:g} s")
+        return latest
 
     def close(self) -> None:
         """Say goodbye to the camera and close the link."""
