@@ -10,8 +10,9 @@ Data flow (``../shared/spec/pixy2-line.md`` §3.3-§4.5, §6.2-§6.3)::
           --form_intersections--> intersections, lines broken and extended to them
           --clean--> C1 short, C2 redundant, C3 simplify, until nothing changes; short free lines dropped
 
-Everything here works on a few hundred points and stays in Python: a frame
-of the worked examples takes 0.1-0.5 ms (benchmarks/bench_line_pixy2.py).
+Everything here works on tens of points and stays in Python: with the
+scans, a frame of the worked examples takes 0.7-1.0 ms in all
+(benchmarks/bench_line_pixy2.py).
 Integer steps are C integer steps; the segment error is float32, one rounding
 per operation, as the spec says.
 """

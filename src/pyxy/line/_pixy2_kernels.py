@@ -18,10 +18,11 @@ The edge lists stay in ``hedges``/``vedges`` for inspection (tests, debug
 views). ``hscan_row``/``vscan_row``/``decode_widths`` are the pieces, each
 also callable alone.
 
-Speed (this project's 2-core VM, benchmarks/bench_line_pixy2.py): a 636x104
-plane takes 0.08-0.2 ms for scans, grid and barcode candidates (the target
-is 1 ms); the row loop is branchy by nature (the three-state scan) but only
-~66 k differences are taken.
+Speed (this project's 2-core VM, ``python benchmarks/bench_line_pixy2.py``,
+medians after warm-up, one thread): a 636x104 plane takes 157 µs for scans,
+grid and barcode candidates on simple scenes (a Y junction, a line and a
+barcode, a curve) and 237 µs on a photograph with 5,600 edges; the target is
+1 ms. The hScan loop (66 k differences, three states) is most of it.
 """
 
 from __future__ import annotations
@@ -64,7 +65,7 @@ def hscan_row(row, dist, thresh, hthresh, out):
         The number of edges.
     """
     n = 0
-    end = COLS - dist
+    end = COLS - dist - 1  # i = 0 .. 635 - dist - 1 (§2.2): the last difference pair is not tested
     i = 0
     state = 0
     while i < end:

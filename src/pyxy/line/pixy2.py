@@ -22,10 +22,13 @@ one camera period (1/61 s, "Min frames per second" 61) after the previous
 one, so lines are VALID from their second frame, as on the camera.
 
 Speed (this project's 2-core VM, ``python benchmarks/bench_line_pixy2.py``,
-medians after warm-up): the numba scans and grid take ~0.1 ms for a
-636x104 plane (target 1 ms); the whole tracker takes 0.3-1 ms on the scenes
-of the benchmark (a Y junction, a barcode, a curve), the later stages in
-plain Python since they handle a few hundred points.
+medians after warm-up, one thread): the numba scans and grid take 157 µs for
+a 636x104 plane (target 1 ms, 237 µs on a photograph); the whole tracker
+takes 0.7-1.0 ms a frame on a Y junction, a line with a barcode and a
+curve, well inside the camera's 16.4 ms, so the later stages stay in plain
+Python (they handle tens of points). A photograph as a green plane (36
+lines, 17 intersections) takes 24 ms: the node-pair pass of the nadirs is
+quadratic in the lines.
 """
 
 from __future__ import annotations
