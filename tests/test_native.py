@@ -467,8 +467,10 @@ def test_pixy2_replies_equal_the_python_codec(blocks: list[pyxy.Block], sigmap: 
     chosen = [b for b in blocks if (sigmap & 0x80 if b.signature > 7 else sigmap >> (b.signature - 1) & 1)]
     expected = pixy2.encode(pixy2.BlocksReply.from_blocks(chosen[: min(most, 18)]))
     assert native.encode_pixy2_blocks(blocks, sigmap, most) == expected
-    reply = pixy2.decode(expected)
-    assert len(reply) == 1
+    # The bytes are one well-formed reply: decoded, or (a block outside Pixy2's frame or ranges) dropped and counted.
+    parser = pixy2.Parser()
+    packets = parser.feed(expected) + parser.close()
+    assert len(packets) + parser.stats.implausible == 1
 
 
 @needs_native
