@@ -18,6 +18,8 @@ from pyxy.color import class_tables, classify, hsv_full
 from pyxy.colorcodes import COLOR_CODE_MODES, octal_code
 from pyxy.errors import (
     DeviceError,
+    DeviceNotFound,
+    DevicePermissionError,
     DeviceTimeout,
     FirmwareError,
     FrameError,
@@ -50,6 +52,8 @@ __all__ = [
     "Block",
     "Blocks",
     "DeviceError",
+    "DeviceNotFound",
+    "DevicePermissionError",
     "DeviceTimeout",
     "FirmwareError",
     "FrameError",
