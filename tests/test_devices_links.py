@@ -9,16 +9,18 @@ modules are tested to give an error naming the extra to install.
 
 from __future__ import annotations
 
+import errno
 import importlib.util
 import os
 import threading
 import time
 from collections.abc import Iterator
+from pathlib import Path
 
 import pytest
 
 from pyxy.devices import I2cLink, Link, LoopbackLink, SerialLink, SpiLink
-from pyxy.errors import MissingExtraError, ParameterError, PyxyError
+from pyxy.errors import DeviceError, DeviceNotFound, DeviceOpenError, MissingExtraError, ParameterError, PyxyError
 
 
 @pytest.fixture
@@ -145,8 +147,21 @@ def _read_master_link(link: SerialLink, n: int) -> bytes:
 
 
 def test_serial_link_missing_port_is_an_oserror() -> None:
-    with pytest.raises(OSError, match="/dev/does-not-exist"):
+    with pytest.raises(OSError, match="/dev/does-not-exist") as info:
         SerialLink("/dev/does-not-exist")
+    assert isinstance(info.value, DeviceNotFound)  # a DeviceError too
+    assert isinstance(info.value, DeviceError)
+    assert info.value.errno == errno.ENOENT
+    assert "check the name" in str(info.value)
+
+
+def test_serial_link_that_cannot_be_opened_names_the_port_and_the_fix(tmp_path: Path) -> None:
+    not_a_tty = tmp_path / "plain-file"
+    not_a_tty.write_bytes(b"")
+    with pytest.raises(DeviceOpenError, match="plain-file") as info:
+        SerialLink(str(not_a_tty))
+    assert isinstance(info.value, OSError)
+    assert "no other program" in str(info.value)
 
 
 # --------------------------------------------------------------------------- missing extras
@@ -154,7 +169,7 @@ def test_serial_link_missing_port_is_an_oserror() -> None:
 
 @pytest.mark.skipif(importlib.util.find_spec("spidev") is not None, reason="spidev is installed")
 def test_spi_without_spidev_names_the_extra() -> None:
-    with pytest.raises(MissingExtraError, match=r"pip install \"pyxy\[spi\]\"") as info:
+    with pytest.raises(MissingExtraError, match=r"pip install \"\.\[spi\]\"") as info:
         SpiLink(0, 0)
     assert info.value.extra == "spi"
     assert isinstance(info.value, PyxyError)
@@ -163,7 +178,7 @@ def test_spi_without_spidev_names_the_extra() -> None:
 
 @pytest.mark.skipif(importlib.util.find_spec("smbus2") is not None, reason="smbus2 is installed")
 def test_i2c_without_smbus2_names_the_extra() -> None:
-    with pytest.raises(MissingExtraError, match=r"pyxy\[i2c\]") as info:
+    with pytest.raises(MissingExtraError, match=r"pip install \"\.\[i2c\]\"") as info:
         I2cLink(1)
     assert info.value.extra == "i2c"
 
@@ -172,7 +187,7 @@ def test_serial_without_pyserial_names_the_extra(monkeypatch: pytest.MonkeyPatch
     import sys
 
     monkeypatch.setitem(sys.modules, "serial", None)  # what Python does for a module that is not there
-    with pytest.raises(MissingExtraError, match=r"'pyserial'.*pyxy\[serial\]"):
+    with pytest.raises(MissingExtraError, match=r"'pyserial'.*pip install \"\.\[serial\]\""):
         SerialLink("/dev/ttyUSB0")
 
 

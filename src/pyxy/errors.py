@@ -16,6 +16,7 @@ from __future__ import annotations
 __all__ = [
     "DeviceError",
     "DeviceNotFound",
+    "DeviceOpenError",
     "DevicePermissionError",
     "DeviceTimeout",
     "FirmwareError",
@@ -120,7 +121,9 @@ class DeviceError(PyxyError, RuntimeError):
 class MissingExtraError(PyxyError, ImportError):
     """An optional part of pyxy needs a package that is not installed.
 
-    ``extra`` names the pyxy extra that installs it: ``pip install "pyxy[serial]"``.
+    ``extra`` names the pyxy extra that installs it; from a checkout of pyxy
+    that is ``pip install ".[serial]"`` (``"pyxy[serial]"`` would look for
+    pyxy on a package index).
     """
 
     def __init__(self, message: str, extra: str) -> None:
@@ -128,14 +131,24 @@ class MissingExtraError(PyxyError, ImportError):
         self.extra = extra
 
 
-class DeviceNotFound(DeviceError):
-    """No camera was found where one was looked for (no Pixy on USB, none with that serial or bus address).
+class DeviceOpenError(DeviceError, OSError):
+    """A port or bus could not be opened (a serial port another program holds, a device that went away).
+
+    Also an :class:`OSError`, as the failure is the operating system's;
+    ``errno`` is the system's error number when one is known. The message
+    names the port and what to check. ``code`` is ``None``.
+    """
+
+
+class DeviceNotFound(DeviceOpenError):
+    """No camera was found where one was looked for (no Pixy on USB, none with that serial or bus address,
+    no such serial port).
 
     ``code`` is ``None``.
     """
 
 
-class DevicePermissionError(DeviceError, PermissionError):
+class DevicePermissionError(DeviceOpenError, PermissionError):
     """The operating system refused access to a camera that is there (a USB device without access rights).
 
     The message says how to fix it: on Linux, install pyxy's udev rule and

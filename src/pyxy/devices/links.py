@@ -40,6 +40,7 @@ raises :class:`pyxy.errors.MissingExtraError` naming the extra to install.
 
 from __future__ import annotations
 
+import errno
 import importlib
 import os
 import select
@@ -49,7 +50,14 @@ from collections.abc import Sequence
 from types import ModuleType
 from typing import Any, Protocol, runtime_checkable
 
-from pyxy.errors import DeviceTimeout, MissingExtraError, ParameterError
+from pyxy.errors import (
+    DeviceNotFound,
+    DeviceOpenError,
+    DevicePermissionError,
+    DeviceTimeout,
+    MissingExtraError,
+    ParameterError,
+)
 
 __all__ = [
     "DEFAULT_WRITE_TIMEOUT",
@@ -83,7 +91,7 @@ def require(module: str) -> ModuleType:
         package = {"serial": "pyserial"}.get(module, module)
         raise MissingExtraError(
             f"this needs the optional package {package!r}, which is not installed; "
-            f'install it with: pip install "pyxy[{extra}]"',
+            f'install it with: pip install ".[{extra}]" in the pyxy checkout',
             extra,
         ) from None
 
@@ -237,6 +245,16 @@ class SerialLink:
         pyserial URL; or an already open ``serial.Serial``-like object.
     baudrate:
         Pixy's default is 19200 (8N1).
+
+    Raises
+    ------
+    DeviceNotFound
+        No such port (a :class:`~pyxy.errors.DeviceOpenError`, so also an ``OSError``).
+    DevicePermissionError
+        The system refused access (also a ``PermissionError``).
+    DeviceOpenError
+        The port could not be opened for another reason (another program
+        has it, a bad setting); the message names the port and what to check.
     """
 
     def __init__(self, port: str | Any, baudrate: int = 19200) -> None:
@@ -247,7 +265,7 @@ class SerialLink:
                     port, baudrate=baudrate, timeout=0, write_timeout=DEFAULT_WRITE_TIMEOUT
                 )
             except serial.SerialException as exc:
-                raise OSError(f"cannot open serial port {port!r}: {exc}") from exc
+                raise _open_error(port, exc) from exc
         else:
             self._serial = port
         self._timeout: float | None = self._serial.timeout
@@ -304,6 +322,29 @@ class SerialLink:
     def close(self) -> None:
         """Close the port."""
         self._serial.close()
+
+
+def _open_error(port: str, exc: BaseException) -> DeviceOpenError:
+    # pyserial keeps the system's errno on its SerialException (None for its own checks).
+    number = getattr(exc, "errno", None)
+    error: DeviceOpenError
+    if number == errno.ENOENT:
+        error = DeviceNotFound(
+            f"cannot open serial port {port!r}: there is no such port; check the name "
+            "(ls /dev/ttyUSB* /dev/ttyACM* /dev/serial*, COM3 on Windows) and that the camera is plugged in"
+        )
+    elif number in (errno.EACCES, errno.EPERM):
+        error = DevicePermissionError(
+            f"cannot open serial port {port!r}: permission denied; on Linux add yourself to the port's group "
+            "(sudo usermod -aG dialout $USER, then log in again)"
+        )
+    else:
+        error = DeviceOpenError(
+            f"cannot open serial port {port!r}: {exc}; check the name, the baud rate and that no other "
+            "program (PixyMon, a serial monitor, another pyxy) has the port open"
+        )
+    error.errno = number
+    return error
 
 
 # --------------------------------------------------------------------------- SPI
