@@ -232,7 +232,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     size = int(args.size * 1e6)
 
-    pixy1_shapes = [(link, shape) for link in pixy1.LINKS for shape in ("1 block", "1-8 blocks", "16 blocks")]
+    pixy1_shapes = [(link, shape) for link in pixy1.WIRES for shape in ("1 block", "1-8 blocks", "16 blocks")]
     makers: list[Callable[[], Stream]] = [
         partial(pixy1_stream, link, shape, size, seed) for seed, (link, shape) in enumerate(pixy1_shapes)
     ]

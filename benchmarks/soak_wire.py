@@ -250,7 +250,7 @@ def _key(block: Block) -> tuple[int, ...]:
 def pixy1_round(seed: int, frames: int = 300, edits_per_frame: float = 0.1, chunked: bool = False) -> Tally:
     """One Pixy 1 corrupted-stream round on a random link; ``chunked`` also compares chunked feeding."""
     rng = random.Random(seed)
-    link = rng.choice(pixy1.LINKS)
+    link = rng.choice(pixy1.WIRES)
     sent = pixy1_frames(rng, frames)
     idle = b"\x00\x00"
     parts = [pixy1.encode_frame(blocks, link) + idle for blocks in sent]
@@ -324,7 +324,7 @@ def endless_frame(megabytes: float, chunk: int = 4096) -> tuple[int, int, int, i
 def garbage_commands(seed: int, size: int) -> tuple[int, int]:
     """Random bytes through a CommandDecoder on each link: (commands made, syncs rejected)."""
     made = rejected = 0
-    for k, link in enumerate(pixy1.LINKS):
+    for k, link in enumerate(pixy1.WIRES):
         data = random.Random(seed * 3 + k).randbytes(size)
         decoder = pixy1.CommandDecoder(link)
         made += len(decoder.feed(data) + decoder.close())

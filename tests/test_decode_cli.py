@@ -109,7 +109,7 @@ def test_pixy1_capture_as_a_table(tmp_path: Path, capsys: pytest.CaptureFixture[
     assert "1 frame, 1 block; 0 checksum errors, 0 bytes skipped" in err
 
 
-@pytest.mark.parametrize("link", pixy1.LINKS)
+@pytest.mark.parametrize("link", pixy1.WIRES)
 def test_pixy1_links_and_json(link: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     blocks = [pixy1.Block(1, 10, 20, 30, 40), pixy1.Block(0o12, 5, 6, 7, 8, angle=-30)]
     path = tmp_path / "capture.bin"

@@ -30,7 +30,7 @@ def _key(block: Block) -> tuple[int, ...]:
 
 
 @pytest.mark.parametrize("wire", ["uart", "i2c", "spi"])
-def test_frames_in_memory(wire: p1.Link) -> None:
+def test_frames_in_memory(wire: p1.Wire) -> None:
     host, device_end = LoopbackLink.pair()
     streamer = Pixy1Streamer(device_end, wire, baudrate=None)
     reader = Pixy1Reader(host, wire, timeout=2.0)
@@ -42,7 +42,7 @@ def test_frames_in_memory(wire: p1.Link) -> None:
 
 
 @pytest.mark.parametrize("wire", ["uart", "i2c", "spi"])
-def test_commands_reach_the_streamer(wire: p1.Link) -> None:
+def test_commands_reach_the_streamer(wire: p1.Wire) -> None:
     host, device_end = LoopbackLink.pair()
     streamer = Pixy1Streamer(device_end, wire)
     reader = Pixy1Reader(host, wire)

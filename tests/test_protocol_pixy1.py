@@ -25,7 +25,7 @@ from pyxy import Block, Blocks
 from pyxy.errors import ParameterError, ProtocolError, PyxyError
 from pyxy.protocol import _pixy1_commands, pixy1
 from pyxy.protocol.pixy1 import (
-    LINKS,
+    WIRES,
     CommandDecoder,
     Decoder,
     Frame,
@@ -77,7 +77,7 @@ colour_code_blocks = st.builds(
 # Pixy's own value ranges (320x200 frame, angles -180..180): what a real Pixy sends.
 wire_blocks = st.one_of(normal_blocks, colour_code_blocks)
 frames_strategy = st.lists(st.lists(wire_blocks, min_size=1, max_size=8), min_size=1, max_size=6)
-links = st.sampled_from(LINKS)
+links = st.sampled_from(WIRES)
 
 
 def stream(link: str, frames: Sequence[Sequence[Block]], idle_words: Sequence[int] = ()) -> bytes:
@@ -318,7 +318,7 @@ def test_blocks_are_gathered_in_batches_of_whole_frames(batch: int, monkeypatch:
     assert stats.blocks == sum(map(len, frames))
 
 
-@pytest.mark.parametrize("link", LINKS)
+@pytest.mark.parametrize("link", WIRES)
 def test_trailing_partial_frame_is_counted_not_reported(link: str) -> None:
     frames = [[Block(1, 10, 20, 30, 40)], [Block(0o21, 1, 2, 3, 4, angle=45), Block(5, 6, 7, 8, 9)]]
     data = stream(link, frames)
@@ -349,7 +349,7 @@ def test_garbage_around_frames_loses_no_frame(
     assert stats.idle_bytes == noise.count(0)
 
 
-@pytest.mark.parametrize("link", LINKS)
+@pytest.mark.parametrize("link", WIRES)
 def test_one_byte_out_of_step(link: str) -> None:
     frames = [[Block(1, 10, 20, 30, 40), Block(2, 1, 2, 3, 4)], [Block(7, 300, 190, 2, 2)]]
     for junk in (b"\x00", b"\xaa", b"\x55", b"\x56"):
@@ -358,7 +358,7 @@ def test_one_byte_out_of_step(link: str) -> None:
         assert stats.bytes_skipped + stats.idle_bytes == 1
 
 
-@pytest.mark.parametrize("link", LINKS)
+@pytest.mark.parametrize("link", WIRES)
 def test_stray_start_word_before_a_frame(link: str) -> None:
     start = encode_frame([Block(1, 1, 1, 1, 1)], link)[:2]
     frames = [[Block(0o33, 1, 2, 3, 4, angle=-7)], [Block(3, 3, 3, 3, 3)]]
@@ -368,7 +368,7 @@ def test_stray_start_word_before_a_frame(link: str) -> None:
     assert stats.checksum_errors == 0
 
 
-@pytest.mark.parametrize("link", LINKS)
+@pytest.mark.parametrize("link", WIRES)
 def test_false_frame_start_resumes_at_the_next_byte(link: str) -> None:
     # A false frame start whose "block" would swallow the real frame that starts 4 bytes later.
     start = encode_frame([Block(1, 1, 1, 1, 1)], link)[:2]
@@ -379,7 +379,7 @@ def test_false_frame_start_resumes_at_the_next_byte(link: str) -> None:
     assert stats.checksum_errors == 1
 
 
-@pytest.mark.parametrize("link", LINKS)
+@pytest.mark.parametrize("link", WIRES)
 def test_corrupt_block_is_dropped_and_its_frame_goes_on(link: str) -> None:
     blocks = [Block(1, 10, 20, 30, 40), Block(2, 11, 21, 31, 41), Block(3, 12, 22, 32, 42)]
     data = bytearray(stream(link, [blocks, [Block(6, 1, 1, 1, 1)]]))
@@ -391,7 +391,7 @@ def test_corrupt_block_is_dropped_and_its_frame_goes_on(link: str) -> None:
     assert stats.bytes_skipped + stats.idle_bytes == 14
 
 
-@pytest.mark.parametrize("link", LINKS)
+@pytest.mark.parametrize("link", WIRES)
 def test_frame_whose_only_block_fails_is_not_reported(link: str) -> None:
     data = bytearray(stream(link, [[Block(1, 10, 20, 30, 40)], [Block(2, 2, 2, 2, 2)]]))
     data[5] ^= 0x01  # the first frame's checksum
@@ -400,7 +400,7 @@ def test_frame_whose_only_block_fails_is_not_reported(link: str) -> None:
     assert stats.checksum_errors == 1
 
 
-@pytest.mark.parametrize("link", LINKS)
+@pytest.mark.parametrize("link", WIRES)
 def test_a_new_frame_replaces_a_cut_off_one(link: str) -> None:
     # Pixy drops the rest of a frame when the next begins: a block cut short, then a frame start.
     first = stream(link, [[Block(1, 10, 20, 30, 40), Block(2, 1, 2, 3, 4)]])[:-6]
@@ -575,7 +575,7 @@ def test_fuzz_commands(link: str, data: bytes) -> None:
     assert all(encode_command(c, link) in data for c in found)  # type: ignore[arg-type]
 
 
-@pytest.mark.parametrize("link", LINKS)
+@pytest.mark.parametrize("link", WIRES)
 def test_garbage_makes_no_commands(link: str) -> None:
     # Issue 15, item 5: 100 KB of garbage used to decode as commands (2 in the
     # issue's run, 1 to 6 per seed here): they carry no checksum.
@@ -600,3 +600,12 @@ def test_commands_after_garbage_and_an_idle_byte_survive(
     data = b"".join(n + idle + encode_command(c, link) for n, c in zip(noise, sent, strict=False))  # type: ignore[arg-type]
     got = decode_commands(data, link)  # type: ignore[arg-type]
     assert [c for c in got if c in sent] == sent
+
+
+def test_the_old_names_of_wire_still_work_with_a_warning() -> None:
+    with pytest.warns(DeprecationWarning, match="pixy1.Wire"):
+        assert pixy1.Link is pixy1.Wire  # type: ignore[attr-defined]
+    with pytest.warns(DeprecationWarning, match="WIRES"):
+        assert pixy1.LINKS == ("uart", "i2c", "spi")  # type: ignore[attr-defined]
+    with pytest.raises(AttributeError):
+        pixy1.Nonesuch  # type: ignore[attr-defined]  # noqa: B018

@@ -115,9 +115,9 @@ def test_pixy2_every_reported_block_is_in_range_and_chunking_agrees(
 
 
 @settings(max_examples=40)
-@given(seed=st.integers(0, 2**32), changes=edits, link=st.sampled_from(pixy1.LINKS))
+@given(seed=st.integers(0, 2**32), changes=edits, link=st.sampled_from(pixy1.WIRES))
 def test_pixy1_every_reported_block_is_in_range_and_chunking_agrees(
-    seed: int, changes: list[tuple[int, str, int]], link: pixy1.Link
+    seed: int, changes: list[tuple[int, str, int]], link: pixy1.Wire
 ) -> None:
     rng = random.Random(seed)
     sent = soak.pixy1_frames(rng, 6)

@@ -43,7 +43,7 @@ from pyxy.devices.emulator import (
     line_features,
 )
 from pyxy.devices.links import FdLink, Link, SerialLink
-from pyxy.protocol.pixy1 import Link as Wire
+from pyxy.protocol.pixy1 import Wire
 from pyxy.protocol.pixy2 import LineMode
 
 __all__ = ["emulate_verb"]

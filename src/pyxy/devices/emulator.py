@@ -405,7 +405,7 @@ class Pixy1Streamer:
         ``pyxy.protocol.pixy1.CommandDecoder``).
     """
 
-    def __init__(self, link: Link, wire: p1.Link = "uart", *, baudrate: int | None = 19200, fps: int = PIXY1_FPS):
+    def __init__(self, link: Link, wire: p1.Wire = "uart", *, baudrate: int | None = 19200, fps: int = PIXY1_FPS):
         self.link = link
         self.wire = wire
         self.budget = None if baudrate is None else baudrate // 10 // fps  # bytes per frame time

@@ -58,7 +58,7 @@ class Pixy1Reader:
     def __init__(
         self,
         link: Link,
-        wire: p1.Link = "uart",
+        wire: p1.Wire = "uart",
         *,
         timeout: float = 1.0,
         max_pending: int = 100,

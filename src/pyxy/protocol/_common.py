@@ -1,4 +1,4 @@
-"""Pieces both Pixy codecs share: field checks, links, block arrays, frame objects.
+"""Pieces both Pixy codecs share: field checks, wires (byte orders), block arrays, frame objects.
 
 Data flow: a decoder scans what it is fed (appended to the unconsumed tail
 of earlier calls, if any) with an offset and keeps only the tail it could
@@ -28,14 +28,14 @@ from pyxy.blocks import BLOCK_DTYPE, Block, Blocks
 from pyxy.errors import ParameterError, ParameterTypeError, ProtocolError
 
 __all__ = [
-    "LINKS",
     "MAX_CODE_MEMBERS",
     "SIGNATURE_KINDS",
+    "WIRES",
     "WIRE_FIELDS",
     "BlockRows",
     "BytesLike",
-    "Link",
     "SignatureKind",
+    "Wire",
     "as_bytes",
     "byte_order",
     "check_frame_size",
@@ -46,9 +46,10 @@ __all__ = [
     "paused_gc",
 ]
 
-#: Pixy 1's physical links; they differ only in byte order (SPI: high byte first).
-Link: TypeAlias = Literal["uart", "i2c", "spi"]
-LINKS: tuple[Link, ...] = ("uart", "i2c", "spi")
+#: The wire a Pixy 1 stream travels on, which sets its byte order (SPI: high byte first; UART and
+#: I2C low byte first). Not to be confused with :class:`pyxy.devices.Link`, the byte pipe itself.
+Wire: TypeAlias = Literal["uart", "i2c", "spi"]
+WIRES: tuple[Wire, ...] = ("uart", "i2c", "spi")
 
 #: What the decoders accept from ``feed`` (any other object with one-byte items
 #: through the buffer protocol, such as a uint8 numpy array, works too; see :func:`as_bytes`).
@@ -146,12 +147,12 @@ def new_block_array(count: int) -> np.ndarray:
 
 
 def byte_order(link: str) -> str:
-    """The ``struct`` byte order of a Pixy 1 link: ``"<"`` for UART and I2C, ``">"`` for SPI."""
+    """The ``struct`` byte order of a Pixy 1 :data:`Wire`: ``"<"`` for UART and I2C, ``">"`` for SPI."""
     if link in ("uart", "i2c"):
         return "<"
     if link == "spi":
         return ">"
-    raise ParameterError(f"link must be one of {', '.join(LINKS)}, got {link!r}")
+    raise ParameterError(f"link must be one of {', '.join(WIRES)}, got {link!r}")
 
 
 def count_skipped(buf: bytes | bytearray, start: int, end: int, idle: bytes) -> tuple[int, int]:

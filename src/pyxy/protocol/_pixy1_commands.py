@@ -25,7 +25,7 @@ from enum import IntEnum
 from typing import TypeAlias
 
 from pyxy.errors import ProtocolError
-from pyxy.protocol._common import BytesLike, Link, as_bytes, byte_order, check_int, count_skipped
+from pyxy.protocol._common import BytesLike, Wire, as_bytes, byte_order, check_int, count_skipped
 
 __all__ = [
     "RCS_MAX_POS",
@@ -117,7 +117,7 @@ def _command_bytes(command: Command) -> bytes:
     raise TypeError(f"command must be SetServos, SetBrightness or SetLED, got {type(command).__name__}")
 
 
-def encode_command(command: Command, link: Link = "uart") -> bytes:
+def encode_command(command: Command, link: Wire = "uart") -> bytes:
     """A host command as the host sends it to Pixy 1.
 
     On UART and I2C the command's bytes go as they are. On SPI each byte
@@ -205,7 +205,7 @@ class CommandDecoder:
 
     __slots__ = ("_boundary", "_closed", "_gaps", "_payload", "_spi", "_words", "stats")
 
-    def __init__(self, link: Link = "uart") -> None:
+    def __init__(self, link: Wire = "uart") -> None:
         self._spi = byte_order(link) == ">"
         self._words = bytearray()  # SPI only: raw host words not unwrapped yet
         self._payload = bytearray()  # command bytes not decided yet
@@ -333,7 +333,7 @@ def _parse_command(buf: bytearray, c: int) -> Command | None:
     return SetLED(buf[c + 2], buf[c + 3], buf[c + 4])
 
 
-def decode_commands(data: BytesLike, link: Link = "uart") -> list[Command]:
+def decode_commands(data: BytesLike, link: Wire = "uart") -> list[Command]:
     """All host commands in ``data``, as ``CommandDecoder(link)`` fed ``data`` and closed."""
     decoder = CommandDecoder(link)
     return decoder.feed(data) + decoder.close()

@@ -63,6 +63,7 @@ from __future__ import annotations
 
 import bisect
 import struct
+import warnings
 from collections.abc import Iterable
 from dataclasses import dataclass
 from enum import IntEnum
@@ -72,13 +73,13 @@ import numpy as np
 from pyxy.blocks import Block
 from pyxy.errors import ParameterError, ProtocolError
 from pyxy.protocol._common import (
-    LINKS,
     SIGNATURE_KINDS,
     WIRE_FIELDS,
+    WIRES,
     BlockRows,
     BytesLike,
-    Link,
     SignatureKind,
+    Wire,
     as_bytes,
     byte_order,
     check_frame_size,
@@ -104,11 +105,11 @@ from pyxy.protocol._pixy1_commands import (
 
 __all__ = [
     "FRAME_SIZE",
-    "LINKS",
     "MAX_ANGLE",
     "MAX_FRAME_BLOCKS",
     "MAX_NORMAL_SIGNATURE",
     "RCS_MAX_POS",
+    "WIRES",
     "BlockType",
     "Command",
     "CommandDecoder",
@@ -117,11 +118,11 @@ __all__ = [
     "Decoder",
     "DecoderStats",
     "Frame",
-    "Link",
     "SetBrightness",
     "SetLED",
     "SetServos",
     "SpiHostByte",
+    "Wire",
     "Word",
     "decode",
     "decode_commands",
@@ -234,7 +235,7 @@ class DecoderStats:
     frames_split: int = 0
 
 
-def encode_frame(blocks: Iterable[Block], link: Link = "uart") -> bytes:
+def encode_frame(blocks: Iterable[Block], link: Wire = "uart") -> bytes:
     """One frame exactly as Pixy 1 sends it: frame-start word, then each block with its checksum.
 
     Parameters
@@ -330,7 +331,7 @@ class Decoder:
     )  # fmt: skip
 
     def __init__(
-        self, link: Link = "uart", *, max_blocks: int = MAX_FRAME_BLOCKS, frame_size: tuple[int, int] = FRAME_SIZE
+        self, link: Wire = "uart", *, max_blocks: int = MAX_FRAME_BLOCKS, frame_size: tuple[int, int] = FRAME_SIZE
     ) -> None:
         order = byte_order(link)
         if isinstance(max_blocks, bool) or not isinstance(max_blocks, int) or max_blocks < 1:
@@ -646,7 +647,7 @@ class Decoder:
 
 def decode(
     data: BytesLike,
-    link: Link = "uart",
+    link: Wire = "uart",
     *,
     max_blocks: int = MAX_FRAME_BLOCKS,
     frame_size: tuple[int, int] = FRAME_SIZE,
@@ -663,3 +664,19 @@ def decode(
     decoder = Decoder(link, max_blocks=max_blocks, frame_size=frame_size)
     with paused_gc():
         return decoder.feed(data) + decoder.close()
+
+
+_RENAMED = {"Link": ("Wire", Wire), "LINKS": ("WIRES", WIRES)}
+
+
+def __getattr__(name: str) -> object:
+    # The old names of Wire and WIRES, which read as if they were pyxy.devices.Link (the byte pipe).
+    if name in _RENAMED:
+        new, value = _RENAMED[name]
+        warnings.warn(
+            f"pyxy.protocol.pixy1.{name} is deprecated; use pyxy.protocol.pixy1.{new}",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
