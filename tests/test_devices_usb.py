@@ -28,13 +28,14 @@ from pyxy.devices.chirp import (
     open_pixy2_usb,
     pixy2_over_chirp,
 )
+from pyxy.devices.chirp_server import ChirpDevice
 from pyxy.devices.emulator import Pixy2Device
 from pyxy.devices.links import Link, LoopbackLink
 from pyxy.devices.usb import UDEV_RULE, UsbLink, list_cameras, udev_rule_path
 from pyxy.errors import DeviceError, DeviceNotFound, DevicePermissionError, DeviceTimeout, PyxyError
 from pyxy.firmware import FirmwareSignature, Params, write_prm
 from pyxy.protocol import chirp, pixy2
-from usb_backend import ChirpModel, EmulatedPixy, PixyBackend
+from usb_backend import EmulatedPixy, PixyBackend
 
 TIMEOUT = 0.3
 #: Generous bound for "returned, did not hang": a call may take its timeout and the recovery's drain.
@@ -158,13 +159,13 @@ def test_raw_frame_stops_and_resumes(camera: EmulatedPixy, host: ChirpHost) -> N
     frame = device.get_raw_frame()
     assert frame.pixels.shape == (208, 316)
     assert frame.pixels.dtype == np.uint8
-    np.testing.assert_array_equal(frame.pixels, camera.model.bayer)
+    np.testing.assert_array_equal(frame.pixels, camera.model.raw_frame())
     assert (frame.fourcc, frame.flags) == ("BA81", 1)
     calls = camera.model.calls
     assert calls.index("stop") < calls.index("cam_getFrame") < calls.index("run")
     assert camera.model.running == 1
     window = device.get_raw_frame((0x21, 10, 4, 32, 16), stop=False)
-    np.testing.assert_array_equal(window.pixels, camera.model.bayer[4:20, 10:42])
+    np.testing.assert_array_equal(window.pixels, camera.model.raw_frame()[4:20, 10:42])
     assert camera.violations == []  # every transfer had the size the firmware arms
 
 
@@ -224,7 +225,7 @@ def test_signatures_to_and_from_the_camera(camera: EmulatedPixy, host: ChirpHost
 
 
 def test_pixy1_blocks_arrive_as_xdata() -> None:
-    camera = EmulatedPixy(model=ChirpModel(pixy2=False))
+    camera = EmulatedPixy(model=ChirpDevice(pixy2=False))
     with UsbLink.find(backend=PixyBackend([camera])) as usb_link:
         device = ChirpCamera(ChirpHost(usb_link, timeout=TIMEOUT, hint_interest=True))
         assert camera.model.hint_interest
@@ -288,7 +289,7 @@ def test_pixy2_client_over_usb(camera: EmulatedPixy, backend: PixyBackend) -> No
 
 def test_open_pixy2_usb_refuses_a_pixy1() -> None:
     with pytest.raises(DeviceError, match="Pixy 1"):
-        open_pixy2_usb(backend=PixyBackend([EmulatedPixy(model=ChirpModel(pixy2=False))]), timeout=TIMEOUT)
+        open_pixy2_usb(backend=PixyBackend([EmulatedPixy(model=ChirpDevice(pixy2=False))]), timeout=TIMEOUT)
 
 
 def test_pixy2_device_errors_are_device_errors(camera: EmulatedPixy, host: ChirpHost) -> None:
@@ -347,14 +348,14 @@ def test_no_chirp_device_answers_init(camera: EmulatedPixy, backend: PixyBackend
 
 
 def test_pixy1_over_usb() -> None:
-    camera = EmulatedPixy(model=ChirpModel(pixy2=False))
+    camera = EmulatedPixy(model=ChirpDevice(pixy2=False))
     with UsbLink.find(backend=PixyBackend([camera])) as usb_link:
         device = ChirpCamera(ChirpHost(usb_link, timeout=TIMEOUT))
         assert not device.is_pixy2
         assert device.version()[:3] == (2, 0, 19)
         frame = device.get_raw_frame()  # not hint-interested: Pixy 1 drops BA81 and the flags
         assert (frame.width, frame.height, frame.fourcc, frame.flags) == (320, 200, None, None)
-        np.testing.assert_array_equal(frame.pixels, camera.model.bayer)
+        np.testing.assert_array_equal(frame.pixels, camera.model.raw_frame())
         assert device.get_param("Camera Brightness") == 50
         with pytest.raises(DeviceError, match="Pixy 1"):
             pixy2_over_chirp(usb_link, timeout=TIMEOUT)
@@ -363,20 +364,16 @@ def test_pixy1_over_usb() -> None:
 # --------------------------------------------------------------------------- the same host over a byte stream
 
 
-def _serve(end: LoopbackLink, model: ChirpModel, stop: threading.Event) -> None:
-    decoder = chirp.Decoder()
+def _serve(end: LoopbackLink, model: ChirpDevice, stop: threading.Event) -> None:
     while not stop.is_set():
         data = end.read(4096, 0.02)
-        for message in decoder.feed(data) if data else []:
-            if isinstance(message, chirp.Call):
-                response = model.handle(chirp.encode_message(message))
-                if response is not None:
-                    end.write(chirp.encode_message(response))
+        for wire in model.receive_data(data) if data else []:  # sans-IO: bytes in, bytes out
+            end.write(wire)
 
 
 def test_chirp_host_over_a_byte_stream() -> None:
     host_end, device_end = LoopbackLink.pair()
-    model = ChirpModel()
+    model = ChirpDevice()
     stop = threading.Event()
     thread = threading.Thread(target=_serve, args=(device_end, model, stop), daemon=True)
     thread.start()
@@ -384,7 +381,7 @@ def test_chirp_host_over_a_byte_stream() -> None:
         pixy = Pixy2.over_chirp(host_end, timeout=1.0)
         assert pixy.get_version() == model.device.version
         frame = ChirpCamera(pixy.link.host).get_raw_frame()  # type: ignore[attr-defined]
-        np.testing.assert_array_equal(frame.pixels, model.bayer)
+        np.testing.assert_array_equal(frame.pixels, model.raw_frame())
         pixy.close()
     finally:
         stop.set()

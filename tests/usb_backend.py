@@ -3,11 +3,15 @@
 pyusb's own extension point: ``usb.core.find(backend=PixyBackend([...]))``.
 Nothing of pyusb is mocked; pyusb's ``Device``, descriptors, claiming and
 transfers run as they do on libusb, and this backend answers below them.
+The camera behind the endpoints is pyxy's own emulated one,
+:class:`pyxy.devices.chirp_server.ChirpDevice` (the same that ``pyxy
+emulate --protocol chirp`` serves on a pseudo-terminal); this file adds only
+the USB device: descriptors, the firmware's transfer sizes and USB failures.
 
 Data flow::
 
     host bulk OUT 0x02 --> EmulatedPixy.out_transfer: the device's reads (first exactly 64 bytes, then the rest
-        in one transfer, as the firmware arms them) --> ChirpModel.handle(message) --> response bytes
+        in one transfer, as the firmware arms them) --> ChirpDevice.handle(message) --> response bytes
     response --> packets of wMaxPacketSize (512), no zero-length packet --> host bulk IN 0x82:
         a transfer ends at a short packet or a full buffer; a packet larger than the room left overflows
 
@@ -23,154 +27,23 @@ import struct
 import threading
 import time
 from collections import deque
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from types import SimpleNamespace
 from typing import Any
 
-import numpy as np
 import usb.backend
 import usb.core
 
-from pyxy.devices.emulator import Pixy2Device
-from pyxy.protocol import chirp, pixy2
+from pyxy.devices.chirp_server import ChirpDevice
+from pyxy.errors import ProtocolError
+from pyxy.protocol import chirp
 
 PACKET = 512  # bulk wMaxPacketSize at high speed
 
 
 def usb_error(message: str, code: int, number: int) -> usb.core.USBError:
     return usb.core.USBError(message, code, number)
-
-
-# --------------------------------------------------------------------------- the camera's Chirp side
-
-
-@dataclass
-class ChirpModel:
-    """The device side of Chirp: a procedure table, INIT state, and the procedures the tests use."""
-
-    pixy2: bool = True
-    device: Pixy2Device = field(default_factory=Pixy2Device)
-    bayer: np.ndarray | None = None
-    params: dict[str, bytes] = field(default_factory=dict)
-    connected: bool = False
-    hint_interest: bool = False
-    running: int = 1
-    reloads: int = 0
-    calls: list[str] = field(default_factory=list)
-
-    def __post_init__(self) -> None:
-        if self.bayer is None:
-            h, w = (208, 316) if self.pixy2 else (200, 320)
-            self.bayer = (np.arange(h * w, dtype=np.uint32) * 7 % 251).astype(np.uint8).reshape(h, w)
-        if not self.params:
-            self.params = {
-                "Min block area": chirp.encode_blob([chirp.int32(20)]),
-                "Min brightness": chirp.encode_blob([chirp.float32(0.2)]),
-                "Max blocks": chirp.encode_blob([chirp.int16(100)]),
-                "Color code mode": chirp.encode_blob([chirp.int8(1)]),
-                "Camera brightness" if self.pixy2 else "Camera Brightness": chirp.encode_blob([chirp.int8(50)]),
-                "fwver": chirp.encode_blob([chirp.int16(3), chirp.int16(0), chirp.int16(18)]),
-            }
-            for slot in range(1, 8):
-                self.params[f"signature{slot}"] = chirp.encode_blob([chirp.ints8(bytes(32))])
-                self.params[f"Signature {slot} range"] = chirp.encode_blob([chirp.float32(3.5)])
-            self.params["Signature label 1"] = chirp.encode_blob([chirp.string("")])
-        procs: dict[str, Callable[..., chirp.Response]] = {
-            "version": self._version,
-            "stop": self._stop,
-            "run": self._run,
-            "running": self._running,
-            "cam_getFrame": self._get_frame,
-            "prm_get": self._prm_get,
-            "prm_set": self._prm_set,
-            "prm_reload": self._prm_reload,
-        }
-        if self.pixy2:
-            procs["ser_packet"] = self._ser_packet
-        self.names = list(procs)
-        self.procs = procs
-
-    def handle(self, wire: bytes) -> chirp.Response | None:
-        """The answer to one message; None when the firmware stays silent."""
-        message = chirp.decode_message(wire)
-        if not isinstance(message, chirp.Call):
-            return None
-        kind = message.type
-        if kind == chirp.MessageType.INIT:
-            block_size, interest = message.args
-            self.connected = block_size.value != 0  # type: ignore[union-attr]
-            self.hint_interest = bool(interest.value)  # type: ignore[union-attr]
-            return chirp.Response(0, (chirp.int8(0),), chirp.MessageType.INIT_RESPONSE, 0)
-        if kind == chirp.MessageType.ENUMERATE:
-            name = message.args[0].text  # type: ignore[union-attr]
-            proc = self.names.index(name) if name in self.names else -1
-            return chirp.Response(proc, (), chirp.MessageType.ENUMERATE_RESPONSE, 0)
-        if kind == chirp.MessageType.ENUMERATE_INFO:
-            proc = message.args[0].signed  # type: ignore[union-attr]
-            if not 0 <= proc < len(self.names):
-                return chirp.Response(-1, (), chirp.MessageType.ENUMERATE_INFO_RESPONSE, 0)
-            values = (chirp.string(self.names[proc]), chirp.string(""), chirp.string("help"))
-            return chirp.Response(0, values, chirp.MessageType.ENUMERATE_INFO_RESPONSE, 0)
-        if not self.connected or not 0 <= message.proc < len(self.names):
-            return None  # not connected, or an unknown id: the firmware says nothing
-        name = self.names[message.proc]
-        self.calls.append(name)
-        response = self.procs[name](*message.args)
-        if not self.pixy2 and not self.hint_interest:  # Pixy 1 strips hint values (spec §3.2)
-            values = tuple(v for v in response.values if not v.code & 0x40)
-            response = chirp.Response(response.result, values)
-        return response
-
-    def _version(self) -> chirp.Response:
-        numbers = [3, 0, 18, 2, 3, 0] if self.pixy2 else [2, 0, 19, 0, 0, 0]
-        return chirp.Response(0, (chirp.ints16(numbers),))
-
-    def _stop(self) -> chirp.Response:
-        self.running = 0
-        return chirp.Response(0)
-
-    def _run(self) -> chirp.Response:
-        self.running = 1
-        return chirp.Response(0)
-
-    def _running(self) -> chirp.Response:
-        return chirp.Response(self.running, (chirp.string("color_connected_components running"),))
-
-    def _get_frame(self, mode: chirp.Int, x: chirp.Int, y: chirp.Int, w: chirp.Int, h: chirp.Int) -> chirp.Response:
-        assert self.bayer is not None
-        if mode.value >> 4 > 2:
-            return chirp.Response(-3)
-        if w.value * h.value > 73664:
-            return chirp.Response(-2)
-        rows, cols = self.bayer.shape
-        if x.value + w.value > cols or y.value + h.value > rows:
-            return chirp.Response(-1)
-        window = self.bayer[y.value : y.value + h.value, x.value : x.value + w.value]
-        values = (chirp.type_hint("BA81"), chirp.hinted(chirp.int8(1)), w, h, chirp.ints8(window.tobytes()))
-        return chirp.Response(0, values)
-
-    def _prm_get(self, name: chirp.String) -> chirp.Response:
-        blob = self.params.get(name.text)
-        return chirp.Response(-1) if blob is None else chirp.Response(0, (chirp.ints8(blob),))
-
-    def _prm_set(self, name: chirp.String, blob: chirp.Array) -> chirp.Response:
-        if name.text not in self.params and not (self.pixy2 and name.text.startswith("Signature label")):
-            return chirp.Response(-1)
-        self.params[name.text] = blob.data
-        return chirp.Response(0)
-
-    def _prm_reload(self) -> chirp.Response:
-        self.reloads += 1
-        return chirp.Response(0)
-
-    def _ser_packet(self, kind: chirp.Int, payload: chirp.Array) -> chirp.Response:
-        (request,) = pixy2.decode(bytes((0xAE, 0xC1, kind.value, payload.count)) + payload.data) or (None,)
-        reply = self.device.handle(request) if request is not None else None
-        if reply is None:
-            reply = pixy2.ErrorReply(pixy2.ErrorCode.SER_ERROR_TYPE_UNSUPPORTED)
-        wire = pixy2.encode(reply, checksum=False)
-        return chirp.Response(0, (chirp.int8(wire[2]), chirp.ints8(wire[4:])))
 
 
 # --------------------------------------------------------------------------- the USB device
@@ -180,7 +53,7 @@ class ChirpModel:
 class EmulatedPixy:
     """One emulated camera on the bus: its descriptors' variable parts, its USB state and its Chirp model."""
 
-    model: ChirpModel = field(default_factory=ChirpModel)
+    model: ChirpDevice = field(default_factory=ChirpDevice)
     bus: int = 1
     address: int = 7
     vendor: int = 0xB1AC
@@ -221,15 +94,16 @@ class EmulatedPixy:
                 return
             self._partial += data
             self._remaining = 0
-        message = bytes(self._partial)
-        if self.unplug_on is not None:
-            call = chirp.decode_message(message)
-            if isinstance(call, chirp.Call) and call.type == chirp.MessageType.CALL:
-                names = self.model.names
-                if 0 <= call.proc < len(names) and names[call.proc] == self.unplug_on:
-                    self.unplugged = True
-                    return
-        response = None if self.silent else self.model.handle(message)
+        try:
+            call = chirp.decode_message(bytes(self._partial))
+        except ProtocolError:
+            return  # the firmware cannot parse it and says nothing
+        if self.unplug_on is not None and isinstance(call, chirp.Call) and call.type == chirp.MessageType.CALL:
+            names = self.model.names
+            if 0 <= call.proc < len(names) and names[call.proc] == self.unplug_on:
+                self.unplugged = True
+                return
+        response = None if self.silent else self.model.handle(call)
         if response is not None:
             wire = chirp.encode_message(response)
             if self.hold:
@@ -244,6 +118,12 @@ class EmulatedPixy:
             rest = wire[chirp.CHUNK_SIZE :]
             for i in range(0, len(rest), PACKET):
                 self._packets.append(rest[i : i + PACKET])
+
+    def frame(self, image: Any) -> None:
+        """The camera sees a new frame; a Pixy 1 streams its blocks to a connected host."""
+        wire = self.model.new_frame(image)
+        if wire is not None:
+            self.queue(wire)
 
     def release(self) -> None:
         """Send the answers held back (late answers)."""
