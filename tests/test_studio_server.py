@@ -85,7 +85,7 @@ class Page:
             if message.type == aiohttp.WSMsgType.BINARY:
                 (length,) = struct.unpack(">I", message.data[:4])
                 header = json.loads(message.data[4 : 4 + length])
-                assert message.data[4 + length : 4 + length + 2] == b"\xff\xd8"  # a JPEG follows
+                assert message.data[4 + length : 4 + length + 2] in (b"\xff\xd8", b"")  # a JPEG, or the same picture
                 self.frames.append(header)
                 await self.ws.send_str('{"type": "ready"}')
                 continue

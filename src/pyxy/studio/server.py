@@ -13,6 +13,8 @@ Data flow::
         worker thread: FrameSource.next_frame --StudioState.process--> blocks, display frame
                        --JPEG (downscaled past MAX_WIDTH px)--> one binary message:
                        4-byte big-endian header length, the JSON header, the JPEG
+                       (left out when the page has that very picture already: a still
+                       image with an unchanged overlay costs the page no decoding)
         --> the newest frame, to each page as soon as it has credit (it sends {"type": "ready"}
             after drawing a frame; at most CREDITS frames in flight per page, so a slow page
             skips frames instead of queueing them, and a fast one never waits a tick)
@@ -90,7 +92,18 @@ class _Page:
     ws: web.WebSocketResponse
     credits: int = CREDITS
     last_sent: int = 0
+    last_image: int = 0
     wake: asyncio.Event = field(default_factory=asyncio.Event)
+
+
+@dataclass(frozen=True)
+class _Frame:
+    """The newest frame's message: its header (length and JSON), and its picture, numbered when it changes."""
+
+    number: int
+    header: bytes
+    image: int
+    jpeg: bytes
 
 
 def _asset(name: str) -> bytes:
@@ -135,7 +148,8 @@ class StudioServer:
         self._number = 0
         self._sent_times: collections.deque[float] = collections.deque(maxlen=120)
         self._jpeg_cache: tuple[Any, Any, bytes] | None = None
-        self._latest: tuple[int, bytes] = (0, b"")
+        self._image_number = 0
+        self._latest = _Frame(0, b"", 0, b"")
 
     # ----------------------------------------------------------------------- lifecycle
 
@@ -284,12 +298,15 @@ class StudioServer:
         while not page.ws.closed:
             await page.wake.wait()
             page.wake.clear()
-            while page.credits > 0 and self._latest[0] > page.last_sent and not page.ws.closed:
-                number, data = self._latest
+            while page.credits > 0 and self._latest.number > page.last_sent and not page.ws.closed:
+                latest = self._latest
                 page.credits -= 1
-                page.last_sent = number
+                page.last_sent = latest.number
+                # A still image (same picture, same overlay) goes once; then its header alone.
+                image = latest.jpeg if latest.image != page.last_image else b""
+                page.last_image = latest.image
                 try:
-                    await page.ws.send_bytes(data)
+                    await page.ws.send_bytes(latest.header + image)
                 except (ConnectionError, RuntimeError):
                     self._pages.discard(page)
                     return
@@ -365,11 +382,11 @@ class StudioServer:
                     await asyncio.sleep(0.05)
                     deadline = loop.time()
                     continue
-                number, data, notices = await self._work(self._next_message)
+                frame, notices = await self._work(self._next_message)
                 for text in notices:
                     await self._notice(text)
                     await self._broadcast_state()
-                self._deliver(number, data)
+                self._deliver(frame)
             except asyncio.CancelledError:
                 raise
             except Exception as exc:  # the loop must survive anything a frame does
@@ -388,8 +405,8 @@ class StudioServer:
         for page in list(self._pages):
             await self._send(page, snapshot)
 
-    def _deliver(self, number: int, data: bytes) -> None:
-        self._latest = (number, data)
+    def _deliver(self, frame: _Frame) -> None:
+        self._latest = frame
         self._sent_times.append(time.monotonic())
         for page in self._pages:
             page.wake.set()
@@ -403,7 +420,7 @@ class StudioServer:
             return 0.0
         return (len(recent) - 1) / max(recent[-1] - recent[0], 1e-6)
 
-    def _next_message(self) -> tuple[int, bytes, list[str]]:
+    def _next_message(self) -> tuple[_Frame, list[str]]:
         """One frame through the pipeline, as the binary message the page reads (worker thread)."""
         frame, notices = self.source.next_frame()
         self._number += 1
@@ -415,15 +432,17 @@ class StudioServer:
         else:
             jpeg = _jpeg(result.display)
             self._jpeg_cache = (frame, overlay, jpeg)
+            self._image_number += 1
         rows, cols = frame.shape[:2]
         header = {
             "type": "frame", "n": self._number, "width": int(cols), "height": int(rows),
-            "blocks": result.blocks, "pipeline_us": round(result.pipeline_us, 1), "fps": round(self._fps(), 1),
+            "blocks": result.blocks, "pipeline_us": round(result.pipeline_us, 1),
+            "tracking_us": round(result.tracking_us, 1), "fps": round(self._fps(), 1),
             "selected_share": result.selected_share, "selected": self.state.selected,
             "source": self.source.info(),
         }  # fmt: skip
         head = json.dumps(header).encode()
-        return self._number, struct.pack(">I", len(head)) + head + jpeg, notices
+        return _Frame(self._number, struct.pack(">I", len(head)) + head, self._image_number, jpeg), notices
 
 
 def _error(ident: Any, request: Any, text: str) -> dict[str, Any]:

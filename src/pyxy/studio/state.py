@@ -110,8 +110,10 @@ class FrameResult:
     display: np.ndarray
     #: One JSON record per block, largest first.
     blocks: list[dict[str, Any]]
-    #: Time of the pipeline (and tracker) on this frame, µs.
+    #: Time of the pipeline on this frame, µs (Pixy's budget is 20 ms).
     pipeline_us: float
+    #: Time of the tracker on this frame's blocks, µs (0 with tracking off).
+    tracking_us: float
     #: Share of the frame's pixels the selected slot's signature accepts (None: no overlay).
     selected_share: float | None
 
@@ -228,9 +230,11 @@ class StudioState:
             self._build()
         start = time.perf_counter()
         blocks = self._pipeline.process(frame)
+        tracked = time.perf_counter()
         if self.options.tracking:
             blocks = self._track(blocks, frame)
-        pipeline_us = (time.perf_counter() - start) * 1e6
+        pipeline_us = (tracked - start) * 1e6
+        tracking_us = (time.perf_counter() - tracked) * 1e6
         records = []
         for b in blocks:
             records.append({
@@ -245,7 +249,7 @@ class StudioState:
             mask = self._accepts(frame, self.signatures[self.selected])
             share = float(np.count_nonzero(mask)) / max(1, mask.size)
             display = _dim_except(frame, mask)
-        return FrameResult(display, records, pipeline_us, share)
+        return FrameResult(display, records, pipeline_us, tracking_us, share)
 
     def overlay_key(self) -> Any:
         """What the overlay of the next frame depends on (equal keys: the same overlay on the same frame)."""

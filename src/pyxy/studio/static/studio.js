@@ -2,7 +2,8 @@
 //
 // Data flow:
 //   WebSocket /ws?token=T
-//     binary message: [u32 big-endian header length][JSON header][JPEG]  -> draw the frame, then the
+//     binary message: [u32 big-endian header length][JSON header][JPEG, or nothing: the same picture
+//         as the last one]  -> draw the frame, then the
 //         blocks (signature colours, labels, colour-code angles, tracking index/age and trails),
 //         the block table, fps and pipeline time; then {"type": "ready"} (the server's flow control)
 //     {"type": "state"}  -> slots, the selected slot's sliders and figures, the hue wheel, options, files
@@ -77,11 +78,17 @@
   function onFrame(buffer) {
     const length = new DataView(buffer).getUint32(0);
     const head = JSON.parse(new TextDecoder().decode(new Uint8Array(buffer, 4, length)));
-    const blob = new Blob([new Uint8Array(buffer, 4 + length)], { type: "image/jpeg" });
     const arrived = performance.now();
-    createImageBitmap(blob).then((bmp) => {
-      if (bitmap) bitmap.close();
-      bitmap = bmp;
+    // No picture after the header: the same picture as the last one (a still image).
+    const picture = buffer.byteLength > 4 + length
+      ? createImageBitmap(new Blob([new Uint8Array(buffer, 4 + length)], { type: "image/jpeg" }))
+      : Promise.resolve(null);
+    picture.then((bmp) => {
+      if (bmp) {
+        if (bitmap) bitmap.close();
+        bitmap = bmp;
+      }
+      if (!bitmap) { send({ type: "ready" }); return; }
       header = head;
       const decoded = performance.now();
       draw();
@@ -102,9 +109,11 @@
   }
 
   function frameInfo(head) {
-    $("fps").textContent = `${studio.pageFps.toFixed(1)} fps here (${head.fps.toFixed(1)} sent)`;
+    $("fps").textContent = `${studio.pageFps.toFixed(1)} fps shown (server ${head.fps.toFixed(1)} fps)`;
     const ms = head.pipeline_us / 1000;
-    $("pipeline-time").textContent = `pipeline ${ms < 10 ? ms.toFixed(2) : ms.toFixed(1)} ms of Pixy's 20 ms`;
+    const track = head.tracking_us / 1000;
+    $("pipeline-time").textContent = `pipeline ${ms < 10 ? ms.toFixed(2) : ms.toFixed(1)} ms of Pixy's 20 ms` +
+      (head.tracking_us ? `, tracking ${track.toFixed(2)} ms` : "");
     const bar = $("budget-bar");
     bar.style.width = `${Math.min(100, ms / 20 * 100)}%`;
     bar.style.background = ms > 20 ? "var(--bad)" : "var(--ok)";
