@@ -29,7 +29,7 @@ barcodes, the primary vector and turns, the 0x31 reply bytes).
 
 from pyxy.line.camera import LIGHTINGS, Camera, Lighting, lighting
 from pyxy.line.decision import DECISIONS, PAPER_LIMITS, Decision, line_center, steer, steer_limits
-from pyxy.line.follower import METHODS, LineFollower, Method
+from pyxy.line.follower import ALL_METHODS, BARCODE_TURNS, METHODS, LineFollower, Method, Pixy2Follower
 from pyxy.line.gait import (
     QUADRANTS,
     ROTATION_DEG,
@@ -45,10 +45,13 @@ from pyxy.line.gait import (
 from pyxy.line.pixy2 import LineFeatures, LineParams, LineTracker
 from pyxy.line.robot import PAPER_ROBOT, SPLAYED_ROBOT, Robot, step_motion
 from pyxy.line.simulator import LineRun, simulate
-from pyxy.line.tracks import LINE_WIDTH, TRACKS, Track, track
+from pyxy.line.tracks import ALL_TRACKS, LINE_WIDTH, TRACKS, Y_BARCODE, Track, track
 from pyxy.line.vision import RED_LINE, otsu_mask, otsu_threshold, red_line_pipeline, rgb_rule, to_gray
 
 __all__ = [
+    "ALL_METHODS",
+    "ALL_TRACKS",
+    "BARCODE_TURNS",
     "DECISIONS",
     "LIGHTINGS",
     "LINE_WIDTH",
@@ -64,6 +67,7 @@ __all__ = [
     "STEP_MS",
     "TRACKS",
     "TRANSLATION_DEG",
+    "Y_BARCODE",
     "Camera",
     "Decision",
     "Keyframe",
@@ -74,6 +78,7 @@ __all__ = [
     "LineRun",
     "LineTracker",
     "Method",
+    "Pixy2Follower",
     "Robot",
     "Track",
     "feet_on_floor",

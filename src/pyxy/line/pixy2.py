@@ -57,7 +57,7 @@ from pyxy.line._pixy2_kernels import (
     scan_frame,
 )
 from pyxy.line._pixy2_params import LineParams
-from pyxy.protocol.pixy2 import Barcode, Branch, Intersection, Vector
+from pyxy.protocol.pixy2 import Barcode, Branch, FeaturesReply, Intersection, Vector
 
 __all__ = [
     "BAYER_SHAPE",
@@ -289,7 +289,7 @@ class LineFeatures:
         self.barcodes = barcodes
         self.primary = primary
         self._pending_code = pending_code
-        self._memo: dict[tuple[int, int], bytes] = {}
+        self._memo: dict[tuple[int, int], tuple[FeaturesReply, bytes]] = {}
 
     def __repr__(self) -> str:
         return (
@@ -319,31 +319,42 @@ class LineFeatures:
         A main request reports as the device does, once: on the tracker's
         latest frame it consumes the new intersection (bit 0x02) and the
         barcode it reports (bit 0x04), so the next frame's main reply does
-        not repeat them; asking again for the same frame and mask returns
-        the same bytes. On an earlier frame's features nothing is consumed
-        (the reply is what that frame would have given).
+        not repeat them; asking again for the same frame, request and mask
+        returns the same answer (:meth:`reply` included). On an earlier
+        frame's features nothing is consumed (the reply is what that frame
+        would have given).
         """
+        return self._answer(request, mask)[1]
+
+    def reply(self, request: Literal["main", "all"] | int = "main", mask: int = 0x07) -> FeaturesReply:
+        """What a Pixy2 client reads from :meth:`payload`, as a :class:`~pyxy.protocol.pixy2.FeaturesReply`."""
+        return self._answer(request, mask)[0]
+
+    def _answer(self, request: Any, mask: Any) -> tuple[FeaturesReply, bytes]:
         kind = _check_request(request)
         bits = _check_mask(mask)
         key = (kind, bits)
-        if key in self._memo:
-            return self._memo[key]
-        out = self._all(bits) if kind else self._main(bits)
-        self._memo[key] = out
-        return out
+        if key not in self._memo:
+            reply = self._all(bits) if kind else self._main(bits)
+            body = _section(1, (bytes((v.x0, v.y0, v.x1, v.y1, v.index, v.flags)) for v in reply.vectors))
+            body += _section(2, (_intersection_record(i) for i in reply.intersections))
+            body += _section(4, (bytes((b.x, b.y, b.flags, b.code)) for b in reply.barcodes))
+            self._memo[key] = (reply, body)
+        return self._memo[key]
 
-    def _main(self, bits: int) -> bytes:
+    def _main(self, bits: int) -> FeaturesReply:
         owner = self._owner
         latest = owner.frame == self.frame
         p = self.primary
-        out = b""
+        vectors: tuple[Vector, ...] = ()
+        inters: tuple[Intersection, ...] = ()
+        codes: tuple[Barcode, ...] = ()
         if p.vector is not None:
             if bits & 0x01:
-                v = p.vector
-                out += _section(1, [bytes((v.x0, v.y0, v.x1, v.y1, v.index, v.flags))])
+                vectors = (p.vector,)
             new = owner._new_intersection if latest else p.new_intersection
             if bits & 0x02 and new and p.intersection is not None:
-                out += _section(2, [_intersection_record(p.intersection)])
+                inters = (p.intersection,)
                 if latest:
                     owner._new_intersection = False
         if bits & 0x04:
@@ -352,34 +363,33 @@ class LineFeatures:
                     if tr.events & _VALIDATED and not tr.reported & _VALIDATED:
                         tr.reported |= _VALIDATED
                         x, y = tr.obj.center
-                        out += _section(4, [bytes((x // 8, y // 2, 0, tr.obj.code))])
+                        codes = (Barcode(x // 8, y // 2, 0, tr.obj.code),)
                         break
             elif self._pending_code is not None:
-                b = self._pending_code
-                out += _section(4, [bytes((b.x, b.y, 0, b.code))])
-        return out
+                codes = (self._pending_code,)
+        return FeaturesReply(vectors, inters, codes)
 
-    def _all(self, bits: int) -> bytes:
-        out = bytearray()
+    def _all(self, bits: int) -> FeaturesReply:
+        # A record goes in while the bytes so far (records, and earlier sections' headers) are below a limit.
+        used = 0
+        vectors: list[Vector] = []
         if bits & 0x01:
-            body = bytearray()
             for v in self.vectors:
-                if len(out) + len(body) < 247:
-                    body += bytes((v.x0, v.y0, v.x1, v.y1, v.index, v.flags))
-            out += _section(1, [bytes(body)])
+                if used + 6 * len(vectors) < 247:
+                    vectors.append(v)
+            used += 6 * len(vectors) + (2 if vectors else 0)
+        inters: list[Intersection] = []
         if bits & 0x02:
-            body = bytearray()
             for node in self.intersections:
-                if len(out) + len(body) < 225:
-                    body += _intersection_record(node)
-            out += _section(2, [bytes(body)])
+                if used + 28 * len(inters) < 225:
+                    inters.append(node)
+            used += 28 * len(inters) + (2 if inters else 0)
+        codes: list[Barcode] = []
         if bits & 0x04:
-            body = bytearray()
             for b in self.barcodes:
-                if len(out) + len(body) < 249:
-                    body += bytes((b.x, b.y, b.flags, b.code))
-            out += _section(4, [bytes(body)])
-        return bytes(out)
+                if used + 4 * len(codes) < 249:
+                    codes.append(b)
+        return FeaturesReply(tuple(vectors), tuple(inters), tuple(codes))
 
 
 def _check_plane(plane: Any, name: str, shape: tuple[int, int]) -> np.ndarray:

@@ -4,6 +4,8 @@ Data flow of one cycle (the paper's section 4 routine)::
 
     pose --Camera.capture (lighting, seeded noise)--> frame        20 ms (Pixy's frame)
     frame --LineFollower(method).decide--> "left" | "forward" | "right" | "stop"
+          (method "pixy2": Pixy2Follower.decide(frame, t = simulated time), the line program's
+           state carried from frame to frame, turning at intersections where a barcode said)
     decision --step_motion(robot, step)--> four 100 ms body motions --> new pose   400 ms
     "stop": no step; the robot takes the next frame (the paper: it "gets new
             data until Pixy is able to recognize the tracked color")
@@ -37,7 +39,7 @@ from pyxy.errors import ParameterError, ParameterTypeError
 from pyxy.line.camera import Camera, Tape
 from pyxy.line.camera import lighting as get_lighting
 from pyxy.line.decision import Decision, steer, steer_limits
-from pyxy.line.follower import LineFollower, Method, check_method
+from pyxy.line.follower import ALL_METHODS, LineFollower, Method, Pixy2Follower, check_method
 from pyxy.line.gait import STEP_MS
 from pyxy.line.robot import PAPER_ROBOT, Robot, step_motion
 from pyxy.line.tracks import TrackName
@@ -153,9 +155,11 @@ def simulate(
     Parameters
     ----------
     track:
-        ``"straight"``, ``"smooth"`` or ``"sharp"`` (:mod:`pyxy.line.tracks`).
+        ``"straight"``, ``"smooth"``, ``"sharp"`` or ``"y-junction"`` (:mod:`pyxy.line.tracks`).
     method:
-        ``"otsu"``, ``"rgb"`` (black tape) or ``"hs"`` (red tape).
+        ``"otsu"``, ``"rgb"`` (black tape), ``"hs"`` (red tape) or ``"pixy2"``
+        (black tape; Pixy2's line program steering by its primary vector,
+        turning where the barcode says, :class:`~pyxy.line.follower.Pixy2Follower`).
     lighting:
         1 (darkest) .. 3 (brightest) (:data:`~pyxy.line.camera.LIGHTINGS`).
     seed:
@@ -184,7 +188,7 @@ def simulate(
     (True, 0.027)
     """
     course = get_track(track)
-    method = check_method(method)
+    method = check_method(method, ALL_METHODS)
     scenario = get_lighting(lighting)
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ParameterError(f"seed must be an integer >= 0, got {seed!r}")
@@ -192,7 +196,8 @@ def simulate(
     if not isinstance(robot, Robot):
         raise ParameterTypeError(f"robot must be a pyxy.line.Robot, got {describe(robot)}")
     cam = _camera(robot, width, height)
-    follower = LineFollower(method)
+    follower = LineFollower(method) if method != "pixy2" else None
+    pixy2 = Pixy2Follower() if method == "pixy2" else None
     left, right = steer_limits(width)
     tape: Tape = "red" if method == "hs" else "black"
     capture_s = robot.capture_ms / 1000.0
@@ -213,7 +218,11 @@ def simulate(
         now += capture_s
         if keep_frames:
             kept.append(frame)
-        decision = steer(follower.line_x(frame), left, right)
+        if pixy2 is not None:
+            decision = pixy2.decide(frame, t=now)
+        else:
+            assert follower is not None
+            decision = steer(follower.line_x(frame), left, right)
         decisions[decision] += 1
         if decision == "stop":
             stopped += 1

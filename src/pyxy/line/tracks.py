@@ -16,6 +16,13 @@ also ... a sharp turn":
 - ``"sharp"``: 0.6 m straight, a 90-degree right corner (two strips of tape
   overlapping in a square corner), 0.6 m straight (1.2 m).
 
+A fourth track is not the paper's: ``"y-junction"``, 0.55 m straight, then
+a fork into two straights 20 degrees either side (0.65 m each); the course
+(its centre line and its finish) takes the left one. Beside the stem, 8 cm
+to the right of the line, lies a Pixy2 barcode of code :data:`Y_BARCODE`
+(0), its bars along the line: Pixy2's Zumo line-following example turns
+left (setNextTurn 90) when it reads code 0 and right (-90) for code 5.
+
 Each track starts 0.3 m before the start line, so the camera sees tape at
 the start, and runs on 0.5 m past the finish line, so the robot has line to
 follow until its centre crosses the finish. The robot starts on the start
@@ -37,14 +44,16 @@ import numpy as np
 from pyxy._validate import describe
 from pyxy.errors import ParameterError, ParameterTypeError
 
-__all__ = ["LINE_WIDTH", "TRACKS", "Track", "TrackName", "track"]
+__all__ = ["ALL_TRACKS", "LINE_WIDTH", "TRACKS", "Y_BARCODE", "Track", "TrackName", "track"]
 
-TrackName = Literal["straight", "smooth", "sharp"]
+TrackName = Literal["straight", "smooth", "sharp", "y-junction"]
 
 #: The paper's tape: 25 mm wide (section 3).
 LINE_WIDTH = 0.025
-#: The track names, in the order the report lists them.
+#: The paper's three tracks, in the order the report lists them.
 TRACKS: tuple[TrackName, ...] = ("straight", "smooth", "sharp")
+#: The paper's tracks and the Y junction (for Pixy2's line program, :mod:`pyxy.line.pixy2`).
+ALL_TRACKS: tuple[TrackName, ...] = (*TRACKS, "y-junction")
 
 _LEAD_IN = 0.3
 _RUN_OUT = 0.5
@@ -138,6 +147,42 @@ class _Builder:
     def corner(self, turn: float) -> None:
         self.heading += turn
 
+    def decoy(self, turn: float, length: float) -> None:
+        """Tape from here at ``turn`` radians off the heading, not part of the course."""
+        h = self.heading + turn
+        c, s = math.cos(h), math.sin(h)
+        half = LINE_WIDTH / 2
+        x0, y0 = self.x - c * half, self.y - s * half
+        self.pieces.append([_STRIP, x0, y0, self.x + c * length, self.y + s * length, 0.0, 0.0, half])
+
+    def barcode(self, code: int, ahead: float, aside: float, narrow: float, length: float) -> None:
+        """A Pixy2 barcode ``ahead`` m along the heading and ``aside`` m to its right, bars along the heading.
+
+        Elements across the line, left to right: a narrow dark start bar,
+        four bits (a 1 is dark, a 0 light; wide = 2.5 narrow, or a narrow
+        pair ending in the bit's colour), narrow pairs to at least seven
+        elements ending dark (pyxy.line.pixy2's decoding rules, §6.1).
+        """
+        widths = [(narrow, True)]
+        for k in range(3, -1, -1):
+            bit = bool((code >> k) & 1)
+            dark = not widths[-1][1]
+            if dark == bit:
+                widths.append((2.5 * narrow, dark))
+            else:
+                widths += [(narrow, dark), (narrow, not dark)]
+        while len(widths) < 7 or not widths[-1][1]:
+            widths.append((narrow, not widths[-1][1]))
+        c, s = math.cos(self.heading), math.sin(self.heading)
+        rx, ry = s, -c  # to the right of the heading
+        across = aside
+        for w, dark in widths:
+            if dark:
+                mid = across + w / 2
+                bx, by = self.x + c * ahead + rx * mid, self.y + s * ahead + ry * mid
+                self.pieces.append([_STRIP, bx, by, bx + c * length, by + s * length, 0.0, 0.0, w / 2])
+            across += w
+
     def build(self, name: str, length: float) -> Track:
         self.points.append(np.array([[self.x, self.y, self.s]]))
         centre = np.ascontiguousarray(np.concatenate(self.points))
@@ -173,15 +218,32 @@ def _sharp() -> Track:
     return b.build("sharp", 1.2)
 
 
+#: The code of the barcode beside the Y junction's stem: turn left.
+Y_BARCODE = 0
+_FORK = math.radians(20)  # each branch's angle off the stem
+
+
+def _y_junction() -> Track:
+    b = _Builder()
+    b.straight(_LEAD_IN + 0.3)
+    b.barcode(Y_BARCODE, 0.0, 0.08, 0.006, 0.05)
+    b.straight(0.25, overlap_end=True)
+    b.decoy(-_FORK, 0.65 + _RUN_OUT)
+    b.corner(_FORK)
+    b.straight(0.65 + _RUN_OUT, overlap_start=True)
+    return b.build("y-junction", 0.55 + 0.65)
+
+
 _TRACKS: dict[str, Track] = {}
 
 
 def track(name: TrackName) -> Track:
-    """The :class:`Track` called ``name`` (``"straight"``, ``"smooth"`` or ``"sharp"``)."""
+    """The :class:`Track` called ``name`` (``"straight"``, ``"smooth"``, ``"sharp"`` or ``"y-junction"``)."""
     if not isinstance(name, str):
-        raise ParameterTypeError(f"track must be one of {', '.join(map(repr, TRACKS))}, got {describe(name)}")
-    if name not in TRACKS:
-        raise ParameterError(f"track must be one of {', '.join(map(repr, TRACKS))}, got {name!r}")
+        raise ParameterTypeError(f"track must be one of {', '.join(map(repr, ALL_TRACKS))}, got {describe(name)}")
+    if name not in ALL_TRACKS:
+        raise ParameterError(f"track must be one of {', '.join(map(repr, ALL_TRACKS))}, got {name!r}")
     if name not in _TRACKS:
-        _TRACKS[name] = {"straight": _straight, "smooth": _smooth, "sharp": _sharp}[name]()
+        builders = {"straight": _straight, "smooth": _smooth, "sharp": _sharp, "y-junction": _y_junction}
+        _TRACKS[name] = builders[name]()
     return _TRACKS[name]
