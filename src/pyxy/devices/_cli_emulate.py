@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from pyxy.cli import Console, UsageError, add_rules_option, load_signatures, verb
+from pyxy.devices._cli_emulate_chirp import CHIRP_PROTOCOLS, emulate_chirp
 from pyxy.devices.emulator import (
     PIXY1_FPS,
     PIXY1_FRAME_SIZE,
@@ -66,7 +67,12 @@ def _positive(text: str) -> int:
 
 
 def _emulate_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--protocol", choices=tuple(PROTOCOLS), default="pixy2", help="what to emulate (pixy2)")
+    parser.add_argument(
+        "--protocol",
+        choices=(*PROTOCOLS, *CHIRP_PROTOCOLS),
+        default="pixy2",
+        help="what to emulate (pixy2); chirp / chirp-pixy1: a Pixy2 / Pixy 1 as on USB (Chirp)",
+    )
     parser.add_argument(
         "--source", required=True, metavar="IMAGE|VIDEO|CAMERA_INDEX", help="what the emulated camera sees"
     )
@@ -154,11 +160,14 @@ def _open_link(args: argparse.Namespace, console: Console) -> tuple[Link, Any]:
     examples=(
         "pyxy emulate --source scene.png --pty",
         "pyxy emulate --protocol pixy1-uart --source 0 --signatures sigs.json --port /dev/ttyUSB0 --baud 115200",
+        "pyxy emulate --protocol chirp --source scene.png --signatures sigs.prm --pty",
     ),
     arguments=_emulate_arguments,
 )
 def emulate_verb(args: argparse.Namespace, console: Console) -> int:
     """Serve frames as a Pixy until --frames or Ctrl-C."""
+    if args.protocol in CHIRP_PROTOCOLS:
+        return emulate_chirp(args, console, _Frames(args.source))
     from pyxy.pipeline import Pipeline
     from pyxy.tracker import Tracker
 
