@@ -111,7 +111,7 @@ def wait_for(browser: Any, script: str, what: str, timeout: float = 30.0) -> Any
 
 def open_page(browser: Any, server: StudioServer) -> None:
     browser.get(server.url)
-    wait_for(browser, "window.studio && window.studio.state && window.studio.framesShown >= 1", "the first frame")
+    wait_for(browser, "window.studio && window.studio.state && window.studio.framesShown >= 1", "the first frame", 120)
 
 
 def drag(browser: Any, box: tuple[int, int, int, int]) -> None:

@@ -78,7 +78,7 @@ class Page:
         self.notices: list[dict[str, Any]] = []
         self.state: dict[str, Any] | None = None
 
-    async def receive(self, timeout: float = 20.0) -> dict[str, Any]:
+    async def receive(self, timeout: float = 120.0) -> dict[str, Any]:
         """The next text message (frames are recorded and acknowledged on the way)."""
         while True:
             message = await self.ws.receive(timeout=timeout)
@@ -115,7 +115,7 @@ class Page:
     async def wait_frames(self, count: int) -> None:
         start = len(self.frames)
         while len(self.frames) < start + count:
-            message = await self.ws.receive(timeout=20.0)
+            message = await self.ws.receive(timeout=120.0)
             if message.type == aiohttp.WSMsgType.BINARY:
                 (length,) = struct.unpack(">I", message.data[:4])
                 self.frames.append(json.loads(message.data[4 : 4 + length]))

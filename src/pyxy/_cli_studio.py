@@ -130,6 +130,11 @@ def studio_verb(args: argparse.Namespace, console: Console) -> int:
             f"pyxy studio: {source.name} ({source.kind}), files in {state.directory}; open the address above "
             "(its token is required); Ctrl-C stops"
         )
+        if args.host not in ("127.0.0.1", "localhost", "::1"):
+            console.info(
+                f"listening on {args.host}: from another machine, open the address above with this machine's "
+                "name or IP address in place of 127.0.0.1 (the token stays required)"
+            )
         if not args.no_browser and _has_display():
             import webbrowser
 
