@@ -135,3 +135,20 @@ def test_refused_messages_change_nothing(message: dict[str, Any]) -> None:
     with pytest.raises(MessageError):
         state.handle(message)
     assert state.snapshot() == before
+
+
+def test_a_click_teaches_from_a_grown_region_and_undo_restores(tmp_path: Any) -> None:
+    state = StudioState(SignatureSet(), str(tmp_path))
+    image = colour_code_scene()
+    state.process(1, image)
+    reply = state.handle({"type": "teach", "slot": 3, "point": [45, 60], "frame": 1})
+    assert reply.changed
+    assert "of the region" in reply.fields["summary"]
+    slot = state.snapshot()["slots"][2]
+    assert slot["set"]
+    assert slot["taught"]["how"] == "point"
+    assert slot["taught"]["region_share"] > 0.9
+    blocks = state.process(2, image).blocks
+    assert [(b["signature"], b["left"], b["top"], b["width"], b["height"]) for b in blocks] == [(3, 30, 40, 30, 40)]
+    assert state.handle({"type": "undo"}).fields == {"undone": "teach slot 3"}
+    assert not state.snapshot()["slots"][2]["set"]
