@@ -64,6 +64,7 @@ def test_report_has_every_section_and_states_its_differences(report_dir: tuple[P
         "## Figures 3-5: Otsu and the RGB rule on one frame",
         "## Per-frame cost against Pixy's 20 ms frame",
         "## Over 2 seeds",
+        "## Pixy2's line program, and a Y junction",
         "## Sensitivity: why the legs point sideways",
         "## Where this differs from the paper, and why",
     ):
@@ -71,7 +72,7 @@ def test_report_has_every_section_and_states_its_differences(report_dir: tuple[P
     for name in FIGURES:
         assert f"({name})" in text  # every figure is shown
     for name in ("straight", "smooth", "sharp"):
-        assert text.count(f"| {name} |") == 9 + 3  # the results table, then the table over seeds
+        assert text.count(f"| {name} |") == 9 + 3 + 3  # the results table, the table over seeds, pixy2's table
     assert "0..399" in text  # the paper's x range, and why the limits are for 320
     assert "300 samples" in text  # the paper's Table 1 does not add up, and the report says so
     assert "resolution 96x60" in text
@@ -80,7 +81,8 @@ def test_report_has_every_section_and_states_its_differences(report_dir: tuple[P
 def test_line_demo_json_records(report_dir: tuple[Path, str]) -> None:
     _, stdout = report_dir
     records = [json.loads(line) for line in stdout.splitlines()]
-    runs = [r for r in records if r["type"] == "run"]
+    every = [r for r in records if r["type"] == "run"]
+    runs = [r for r in every if r["method"] != "pixy2" and r["track"] != "y-junction"]  # the paper's 27
     costs = [r for r in records if r["type"] == "cost"]
     (summary,) = [r for r in records if r["type"] == "summary"]
     assert len(runs) == 27
@@ -91,7 +93,8 @@ def test_line_demo_json_records(report_dir: tuple[Path, str]) -> None:
     assert all(r["completed"] == (r["reason"] == "completed") for r in runs)
     assert {c["what"].split(":")[0] for c in costs} >= {"otsu", "rgb", "hs"}
     assert all(c["median_us"] > 0 and c["pixy_budget_us"] == 20000.0 for c in costs)
-    assert summary["completed"] == sum(r["completed"] for r in runs)
+    assert len(every) == 27 + 12 + 9  # and Pixy2's line program on 4 tracks, the paper's methods on the Y
+    assert summary["completed"] == sum(r["completed"] for r in every)
     assert summary["resolution"] == [96, 60]
     assert summary["runs_over_seeds"] == 54
     assert {Path(f).name for f in summary["files"]} == FIGURES | {"report.md"}
@@ -103,7 +106,7 @@ def test_line_demo_prints_a_table_for_people(tmp_path: Path, capsys: pytest.Capt
     out, err = capsys.readouterr()
     lines = out.splitlines()
     assert lines[0].split() == ["track", "method", "lighting", "completed", "mean", "speed", "max", "offset"]
-    assert len([line for line in lines if line.endswith(" mm")]) == 27
+    assert len([line for line in lines if line.endswith(" mm")]) == 27 + 21  # the paper's runs, then pixy2's
     assert "of Pixy's 20 ms frame" in out or "against Pixy's 20 ms frame" in out
     assert "wrote" in err
     assert "runs completed" in err

@@ -142,7 +142,7 @@ def line_demo(args: argparse.Namespace, console: Console) -> int:
     console.end_status()
     completed = sum(r.completed for r in report.runs)
     if console.json:
-        for run in report.runs:
+        for run in report.runs + report.pixy2_runs:
             console.record({"type": "run", **run.summary()})
         for name, us in report.costs_us.items():
             console.record({
@@ -151,17 +151,18 @@ def line_demo(args: argparse.Namespace, console: Console) -> int:
             })  # fmt: skip
         console.record({
             "type": "summary", "verb": "line-demo", "out": folder, "seed": args.seed,
-            "resolution": list(args.resolution), "runs": len(report.runs), "completed": completed,
+            "resolution": list(args.resolution), "runs": len(report.runs) + len(report.pixy2_runs),
+            "completed": completed + sum(r.completed for r in report.pixy2_runs),
             "seeds": args.seeds, "completed_over_seeds": completed + sum(r.completed for r in report.sweep),
             "runs_over_seeds": len(report.runs) + len(report.sweep),
             "files": [str(p) for p in report.files],
         })  # fmt: skip
     else:
-        console.result("track     method  lighting  completed        mean speed  max offset")
-        for r in report.runs:
+        console.result("track      method  lighting  completed        mean speed  max offset")
+        for r in report.runs + report.pixy2_runs:
             done = "yes" if r.completed else f"no ({r.reason})"
             console.result(
-                f"{r.track:<9} {r.method:<7} {r.lighting:<9} {done:<16} {r.mean_speed:.4f} m/s  "
+                f"{r.track:<10} {r.method:<7} {r.lighting:<9} {done:<16} {r.mean_speed:.4f} m/s  "
                 f"{r.max_offset * 1000:5.0f} mm"
             )
         console.result()

@@ -39,7 +39,7 @@ from pyxy.line.gait import ROTATION_DEG, STEP_MS, TRANSLATION_DEG
 from pyxy.line.measure import PAPER_TABLE1, SAMPLE_POSES, Table1Cell, frame_costs, pose_at, table1
 from pyxy.line.robot import PAPER_ROBOT, SPLAYED_ROBOT
 from pyxy.line.simulator import LOST_OFFSET, STALL_SECONDS, LineRun, simulate
-from pyxy.line.tracks import TRACKS, track
+from pyxy.line.tracks import ALL_TRACKS, TRACKS, track
 from pyxy.line.vision import otsu_threshold, rgb_rule, to_gray
 
 __all__ = ["PAPER_TABLE1", "Progress", "Report", "Table1Cell", "frame_costs", "table1", "write_report"]
@@ -65,6 +65,9 @@ class Report:
         The splayed-leg robot's runs on the smooth track.
     sweep:
         All 27 combinations again with the next ``seeds - 1`` seeds.
+    pixy2_runs:
+        Pixy2's line program (method ``"pixy2"``) on the four tracks, and the
+        paper's three methods on the Y junction, under the three lightings.
     seed, resolution:
         As given.
     """
@@ -78,6 +81,7 @@ class Report:
     sweep: tuple[LineRun, ...] = field(default=())
     seed: int = 0
     resolution: tuple[int, int] = (320, 200)
+    pixy2_runs: tuple[LineRun, ...] = field(default=())
 
 
 # --------------------------------------------------------------------------- figures
@@ -375,6 +379,29 @@ def _sweep_lines(runs: tuple[LineRun, ...], sweep: tuple[LineRun, ...]) -> list[
     return lines
 
 
+def _pixy2_lines(runs: tuple[LineRun, ...]) -> list[str]:
+    """The section on Pixy2's line program and the Y junction (nothing without its runs)."""
+    if not runs:
+        return []
+    done = sum(r.completed for r in runs)
+    return [
+        "## Pixy2's line program, and a Y junction",
+        "",
+        "Not in the paper. Method `pixy2` is Pixy2's own line-tracking program, exact to its firmware "
+        "(`pyxy.line.pixy2`: edges on the green channel, the 79 x 52 grid, vectors, intersections, barcodes), "
+        "steering as Pixy2's Zumo line-following example does: towards the head of the primary vector (here "
+        "through Eq. (4) with the limits scaled to the grid's 79 columns), and at an intersection taking the "
+        "branch nearest the angle the last barcode asked for (code 0: 90° left, code 5: 90° right). The "
+        "`y-junction` track is 0.55 m straight, then a fork of two straights 20° either side; the course goes "
+        "left, and a code-0 barcode lies beside the stem, its bars along the line. Black tape for `pixy2`.",
+        "",
+        f"{done} of {len(runs)} runs completed.",
+        "",
+        *_results_table(runs),
+        "",
+    ]
+
+
 def _markdown(report: Report, facts: dict[str, Any], timing_frames: int) -> str:
     seed, resolution = report.seed, report.resolution
     runs, cells, costs, sensitivity = report.runs, report.table1, report.costs_us, report.sensitivity
@@ -448,6 +475,7 @@ def _markdown(report: Report, facts: dict[str, Any], timing_frames: int) -> str:
         "",
         *(_sweep_lines(runs, report.sweep) if report.sweep else []),
         "",
+        *_pixy2_lines(report.pixy2_runs),
         "## Table 1: black/white classification per lighting scenario",
         "",
         "The paper's Table 1 (RGB rule, 50 points of each kind per scenario): black 50, 45, 47 and white 50, 50, "
@@ -608,6 +636,12 @@ def write_report(
                 for scenario in (1, 2, 3):
                     say(f"seed {extra}: simulating {len(sweep) % total + 1}/{total}")
                     sweep.append(simulate(name, method, scenario, extra, resolution=resolution))
+    extra = [(name, "pixy2") for name in ALL_TRACKS] + [("y-junction", method) for method in METHODS]
+    pixy2_runs: list[LineRun] = []
+    for name, method in extra:
+        for scenario in (1, 2, 3):
+            say(f"simulating {len(pixy2_runs) + 1}/{3 * len(extra)}: {name} track, {method}, lighting {scenario}")
+            pixy2_runs.append(simulate(name, method, scenario, seed, resolution=resolution))
     say("sensitivity runs (legs splayed at 45 degrees)")
     sensitivity = tuple(
         simulate("smooth", method, 2, seed, resolution=resolution, robot=SPLAYED_ROBOT) for method in METHODS
@@ -629,7 +663,16 @@ def write_report(
     files.append(path)
     files.insert(0, out / "report.md")
     report = Report(
-        out, tuple(files), tuple(runs), cells, costs, sensitivity, tuple(sweep), seed, (resolution[0], resolution[1])
+        out,
+        tuple(files),
+        tuple(runs),
+        cells,
+        costs,
+        sensitivity,
+        tuple(sweep),
+        seed,
+        (resolution[0], resolution[1]),
+        tuple(pixy2_runs),
     )
     write_atomic(out / "report.md", _markdown(report, facts, timing_frames).encode())
     return report
