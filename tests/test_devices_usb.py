@@ -386,3 +386,30 @@ def test_chirp_host_over_a_byte_stream() -> None:
     finally:
         stop.set()
         thread.join(2)
+
+
+def test_pixy1_client_over_usb() -> None:
+    from pyxy import sample
+    from pyxy.devices.chirp import Pixy1
+    from pyxy.firmware import mosaic, teach_frame, teach_region
+
+    camera = EmulatedPixy(model=ChirpDevice(pixy2=False))
+    with Pixy1.open_usb(backend=PixyBackend([camera]), timeout=TIMEOUT) as pixy:
+        assert camera.model.hint_interest  # as libpixyusb: the block messages keep their FOURCC
+        assert pixy.get_version() == (2, 0, 19)
+        image = sample.astronaut()
+        taught = teach_region(teach_frame(mosaic(image)), (10, 60, 20, 20))
+        pixy.set_signatures({1: taught})
+        camera.frame(image)  # older frames' messages are skipped for the newest
+        camera.frame(image)
+        blocks = pixy.get_blocks()
+        assert [b.signature for b in blocks] == [b.signature for b in camera.model.blocks.to_blocks()]
+        assert len(blocks) > 0
+        pixy.set_led(0, 255, 0)
+        assert camera.model.device.led == (0, 255, 0)
+        pixy.set_servos(0, 1000)
+        assert camera.model.device.servos == (0, 1000)
+        with pytest.raises(ValueError, match="tilt"):
+            pixy.set_servos(0, 1001)
+    with pytest.raises(DeviceError, match="Pixy2"):
+        Pixy1.open_usb(backend=PixyBackend([EmulatedPixy()]), timeout=TIMEOUT)

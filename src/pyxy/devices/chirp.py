@@ -35,6 +35,8 @@ from dataclasses import dataclass
 from types import TracebackType
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from pyxy.blocks import Block, Blocks
 from pyxy.devices.links import Link
 from pyxy.devices.pixy2 import Pixy2
@@ -46,9 +48,11 @@ if TYPE_CHECKING:
     from pyxy.firmware import FirmwareSignature, PrmFile
 
 __all__ = [
+    "SENSOR_SHAPE",
     "ChirpCamera",
     "ChirpHost",
     "ChirpHostStats",
+    "Pixy1",
     "SerPacketLink",
     "blocks_from_xdata",
     "open_pixy2_usb",
@@ -384,6 +388,10 @@ def open_pixy2_usb(*, timeout: float = 1.0, backend: Any = None, reset: bool | N
 
 # --------------------------------------------------------------------------- the camera's own procedures
 
+#: The colour program's sensor frame (rows, columns): mode 0x11, what pyxy.firmware.Pipeline.process_bayer takes.
+SENSOR_SHAPE = (400, 640)
+_SENSOR_STRIP = 100  # rows per cam_getFrame window: 640 x 100 is under both cameras' pixel limits
+
 
 #: The colour parameters a .prm carries besides signatures: camera parameter id -> pyxy.firmware.Params field.
 _PRM_SCALARS = {
@@ -562,6 +570,27 @@ class ChirpCamera:
             raise DeviceError(f"asked for a {window[3]}x{window[4]} frame, got {frame.width}x{frame.height}")
         return frame
 
+    def get_sensor_frame(self, *, stop: bool = True) -> np.ndarray:
+        """The 640x400 Bayer frame the colour program runs on, as :class:`pyxy.firmware.Pipeline` takes it.
+
+        ``cam_getFrame`` refuses more than 73 664 pixels at once, so the
+        frame comes as four 640x100 windows of mode 0x11 (sensor mode 1,
+        640x400), at even offsets so the BGGR phase holds (spec §5.3), with
+        the program stopped once around all four. The windows are four
+        successive grabs: the scene should hold still meanwhile.
+        """
+        rows = []
+        if stop:
+            self.stop()
+        try:
+            for top in range(0, SENSOR_SHAPE[0], _SENSOR_STRIP):
+                window = (0x11, 0, top, SENSOR_SHAPE[1], _SENSOR_STRIP)
+                rows.append(self.get_raw_frame(window, stop=False).pixels)
+        finally:
+            if stop:
+                self.run()
+        return np.ascontiguousarray(np.vstack(rows))
+
     # ------------------------------------------------------------------ parameters
 
     def get_param_values(self, name: str) -> tuple[chirp.Value, ...]:
@@ -681,3 +710,123 @@ class ChirpCamera:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+# --------------------------------------------------------------------------- Pixy 1 over USB
+
+
+class Pixy1(ChirpCamera):
+    """A Pixy (CMUcam5) on USB, the client of the same shape as :class:`~pyxy.devices.Pixy2`.
+
+    Pixy 1 has no request for blocks: while its colour program runs it
+    sends each frame's blocks (50 a second) as an XDATA message to a host
+    that sent INIT, and :meth:`get_blocks` returns the latest (spec §6.1).
+    The rest are the camera's procedures: ``version``, ``led_set``,
+    ``rcs_setPos``, ``cam_setBrightness``, and from :class:`ChirpCamera`
+    raw frames, parameters and signatures.
+
+    Read blocks at least every few seconds while the program runs: a
+    camera whose messages nobody reads stalls, then gives up on the host
+    (after 3 x 3 s); the next call then times out once and pyxy sends INIT
+    again, which reconnects it.
+
+    Parameters
+    ----------
+    host:
+        A :class:`ChirpHost`, opened with ``hint_interest=True`` (as
+        libpixyusb does) so the block messages carry their FOURCC; without
+        it the two arrays still arrive and are read the same way.
+
+    Examples
+    --------
+    ::
+
+        with Pixy1.open_usb() as pixy:
+            for block in pixy.get_blocks():
+                print(block.signature, block.x, block.y)
+    """
+
+    #: Frame size of the blocks' coordinates.
+    resolution = (320, 200)
+
+    @classmethod
+    def open_usb(cls, *, timeout: float = 1.0, backend: Any = None, reset: bool | None = None) -> Pixy1:
+        """The first Pixy 1 on USB (see :meth:`UsbLink.find` for the errors; DeviceError for a Pixy2)."""
+        link = UsbLink.find(backend=backend, reset=reset)
+        try:
+            return cls.over_chirp(link, timeout=timeout)
+        except BaseException:
+            link.close()
+            raise
+
+    @classmethod
+    def over_chirp(cls, link: Link, *, timeout: float = 1.0) -> Pixy1:
+        """A Pixy 1 on any link carrying Chirp (a :class:`UsbLink`, a pty); INIT is sent, hint-interested.
+
+        Raises
+        ------
+        DeviceTimeout
+            No Chirp device answered INIT.
+        DeviceError
+            The camera is a Pixy2 (it has ``ser_packet``): use ``Pixy2.over_chirp``.
+        """
+        host = ChirpHost(link, timeout=timeout, hint_interest=True)
+        try:
+            if host.has("ser_packet"):
+                raise DeviceError("the camera has a ser_packet procedure: it is a Pixy2, not a Pixy 1", -7)
+        except BaseException:
+            host.close()
+            raise
+        return cls(host)
+
+    def get_version(self) -> tuple[int, int, int]:
+        """Firmware major, minor, build (the firmware sends 6 numbers of which 3 are valid)."""
+        numbers = self.version()
+        if len(numbers) < 3:
+            raise DeviceError(f"the camera's version holds {len(numbers)} numbers, not 3")
+        return (numbers[0], numbers[1], numbers[2])
+
+    def get_blocks(self, timeout: float | None = None) -> Blocks:
+        """The blocks of the latest frame the camera sent (waiting up to ``timeout`` s if none is queued).
+
+        Block messages already waiting are read first, so what comes back
+        is the newest, not the oldest.
+
+        Raises
+        ------
+        DeviceTimeout
+            No block message within the timeout: the program is stopped,
+            or the camera runs another program.
+        """
+        latest: Blocks | None = None
+        for _ in range(1000):  # bounded: a camera sends 50 messages a second
+            messages = self.host.xdata(0.0)
+            if not messages:
+                break
+            for message in messages:
+                blocks = blocks_from_xdata(message)
+                if blocks is not None:
+                    latest = blocks
+        return latest if latest is not None else self.get_pixy1_blocks(timeout)
+
+    def set_led(self, red: int, green: int, blue: int) -> None:
+        """The RGB LED (``led_set`` with 0xRRGGBB)."""
+        r, g, b = (_byte(v, n) for v, n in ((red, "red"), (green, "green"), (blue, "blue")))
+        self._ok("led_set", chirp.int32(r << 16 | g << 8 | b))
+
+    def set_servos(self, pan: int, tilt: int) -> None:
+        """Both servo positions, 0..1000 (``rcs_setPos`` for channels 0 and 1)."""
+        for channel, (value, name) in enumerate(((pan, "pan"), (tilt, "tilt"))):
+            if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 1000:
+                raise ParameterError(f"{name} must be an int in 0..1000, got {value!r}")
+            self._ok("rcs_setPos", chirp.int8(channel), chirp.int16(value))
+
+    def set_camera_brightness(self, brightness: int) -> None:
+        """The camera's brightness, 0..255 (``cam_setBrightness``)."""
+        self._ok("cam_setBrightness", chirp.int8(_byte(brightness, "brightness")))
+
+
+def _byte(value: object, name: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 255:
+        raise ParameterError(f"{name} must be an int in 0..255, got {value!r}")
+    return value
