@@ -46,7 +46,8 @@ _STATUS_EVERY_S = 1.0
 
 
 class _Frames(Protocol):
-    channels: str
+    @property
+    def channels(self) -> str: ...
 
     def next(self) -> np.ndarray: ...
 
