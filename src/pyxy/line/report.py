@@ -34,12 +34,12 @@ from pyxy._atomic import write_atomic
 from pyxy.line import figures
 from pyxy.line.camera import LIGHTINGS, Camera
 from pyxy.line.decision import line_center, steer_limits
-from pyxy.line.follower import METHODS, LineFollower
+from pyxy.line.follower import METHODS, LineFollower, Method
 from pyxy.line.gait import ROTATION_DEG, STEP_MS, TRANSLATION_DEG
 from pyxy.line.measure import PAPER_TABLE1, SAMPLE_POSES, Table1Cell, frame_costs, pose_at, table1
 from pyxy.line.robot import PAPER_ROBOT, SPLAYED_ROBOT
 from pyxy.line.simulator import LOST_OFFSET, STALL_SECONDS, LineRun, simulate
-from pyxy.line.tracks import ALL_TRACKS, TRACKS, track
+from pyxy.line.tracks import ALL_TRACKS, TRACKS, TrackName, track
 from pyxy.line.vision import otsu_threshold, rgb_rule, to_gray
 
 __all__ = ["PAPER_TABLE1", "Progress", "Report", "Table1Cell", "frame_costs", "table1", "write_report"]
@@ -636,11 +636,12 @@ def write_report(
                 for scenario in (1, 2, 3):
                     say(f"seed {extra}: simulating {len(sweep) % total + 1}/{total}")
                     sweep.append(simulate(name, method, scenario, extra, resolution=resolution))
-    extra = [(name, "pixy2") for name in ALL_TRACKS] + [("y-junction", method) for method in METHODS]
+    beside: list[tuple[TrackName, Method]] = [(name, "pixy2") for name in ALL_TRACKS]
+    beside += [("y-junction", method) for method in METHODS]
     pixy2_runs: list[LineRun] = []
-    for name, method in extra:
+    for name, method in beside:
         for scenario in (1, 2, 3):
-            say(f"simulating {len(pixy2_runs) + 1}/{3 * len(extra)}: {name} track, {method}, lighting {scenario}")
+            say(f"simulating {len(pixy2_runs) + 1}/{3 * len(beside)}: {name} track, {method}, lighting {scenario}")
             pixy2_runs.append(simulate(name, method, scenario, seed, resolution=resolution))
     say("sensitivity runs (legs splayed at 45 degrees)")
     sensitivity = tuple(
