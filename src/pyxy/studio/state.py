@@ -22,6 +22,26 @@ Data flow::
         frame, region and negatives
     save / load {path} --resolve_path (inside the studio's folder, never outside)-->
         SignatureSet.save / write_prm (both atomic) | SignatureSet.load / read_prm
+
+The messages (JSON objects with a ``type``; an ``id`` is echoed in the reply):
+
+=========== ====================================================== ===========================
+type        fields                                                  does
+=========== ====================================================== ===========================
+select      slot 1..7                                               the slot the page edits
+teach       slot, roi [x, y, w, h] or point [x, y], frame (number)  teach the slot from that frame
+signature   slot, any of label, color_code, enabled, range,         edit the slot (one undo step
+            hue [lo, hi], saturation [lo, hi], value [lo, hi]       per run of edits)
+clear       slot                                                    empty the slot
+undo                                                                undo a teach, edit, clear, load
+options     any of min_area, min_run, max_blocks, color_codes,      the pipeline, from the next
+            rules, tracking, overlay                                frame on
+save, load  path (a name in the studio's folder, .json or .prm)     write or read the set
+files                                                               the folder's signature files
+=========== ====================================================== ===========================
+
+The server handles two more itself: ``ready`` (flow control) and
+``source`` with ``action`` play, pause or step.
 """
 
 from __future__ import annotations

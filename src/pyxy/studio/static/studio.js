@@ -25,6 +25,7 @@
   let header = null;
   let drag = null;
   const trails = new Map(); // tracking index -> {points: [[x, y], ...], seen: frame number}
+  let lastPosition = 0;
   const shownTimes = [];
   let tableKey = "";
 
@@ -136,9 +137,11 @@
     const scale = Math.max(1, Math.round(Math.min(canvas.width, canvas.height) / 400));
     const blocks = header.blocks;
     // Trails: the last TRAIL centres of each tracked object, under the boxes.
+    if (header.source.position < lastPosition) trails.clear(); // the video started again
+    lastPosition = header.source.position;
     for (const b of blocks) {
       if (b.index === null) continue;
-      const trail = trails.get(b.index) || { points: [], seen: 0 };
+      const trail = (b.age > 1 && trails.get(b.index)) || { points: [], seen: 0 }; // age 1: a new object
       trail.points.push([b.x, b.y]);
       if (trail.points.length > TRAIL) trail.points.shift();
       trail.seen = header.n;
