@@ -486,3 +486,24 @@ def test_the_verb_prints_its_url_and_stops_cleanly_on_ctrl_c(tmp_path: Any) -> N
     assert process.returncode == 0, err
     assert "pyxy studio stopped" in err
     assert "Traceback" not in err
+
+
+def test_an_oversized_message_closes_that_page_only(studio: StudioServer) -> None:
+    async def oversized() -> Any:
+        async with aiohttp.ClientSession() as session:
+            async with session.ws_connect(ws_url(studio), headers={"Origin": base(studio)}) as ws:
+                page = Page(ws)
+                await page.receive()
+                await ws.send_str(json.dumps({"type": "files", "padding": "x" * 200_000}))
+                while True:
+                    message = await ws.receive(timeout=120.0)
+                    if message.type in (aiohttp.WSMsgType.CLOSE, aiohttp.WSMsgType.CLOSED, aiohttp.WSMsgType.CLOSING):
+                        return ws.close_code
+
+    assert asyncio.run(oversized()) == 1009  # "message too big"
+
+    async def script(page: Page) -> dict[str, Any]:
+        return await page.request({"type": "files"})
+
+    assert run_page(studio, script)["type"] == "reply"  # the server goes on
+    assert get(f"{base(studio)}/ws?token={studio.token}")[0] in (400, 426)  # not a WebSocket handshake
