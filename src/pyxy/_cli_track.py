@@ -101,7 +101,12 @@ def _track_arguments(parser: argparse.ArgumentParser) -> None:
         help="an image (PNG, JPEG, ...), a video file (AVI, MP4, ...) or a camera index such as 0",
     )  # fmt: skip
     parser.add_argument(
-        "--signatures", metavar="FILE", required=True,
+        "--mode", choices=("blocks", "line"), default="blocks",
+        help="blocks (default): colour signatures; line: Pixy2's line program (pyxy.line.pixy2): vectors, "
+        "intersections and barcodes, drawn as PixyMon's line view (no --signatures)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--signatures", metavar="FILE", default=None,
         help="signature set file, told apart by content: pyxy JSON (from 'pyxy teach'), or a PixyMon .prm "
         "(from PixyMon or 'pyxy teach --firmware'), which runs Pixy's firmware pipeline on each frame",
     )  # fmt: skip
@@ -409,6 +414,7 @@ def _draw_tracking(
         "pyxy track desk.png --signatures sigs.json --rules exact",
         "pyxy track desk.png --signatures pixy.prm",
         "pyxy track tags.mp4 --signatures tags.json --color-codes only --out tags.avi",
+        "pyxy track floor.mp4 --mode line --out lines.avi",
     ),
     arguments=_track_arguments,
 )
@@ -420,6 +426,10 @@ def track_verb(args: argparse.Namespace, console: Console) -> int:
 
     if args.out is not None:  # before the input is opened: a camera may take seconds
         check_out_file(args.out, "--out", "out.avi")
+    if args.mode == "line":
+        return _track_lines(args, console)
+    if args.signatures is None:
+        raise UsageError("--signatures", "is required (except with --mode line)", "e.g. --signatures sigs.json")
     sigs = read_signature_file(args.signatures, console=console)
     source = _open_source(args.input, args.frames)
     video_out: _VideoOut | None = None
@@ -567,3 +577,89 @@ def track_verb(args: argparse.Namespace, console: Console) -> int:
             **({"tracking_indices": len(indices)} if args.tracking else {}),
         })  # fmt: skip
     return code
+
+
+def _track_lines(args: argparse.Namespace, console: Console) -> int:
+    """``track --mode line``: Pixy2's line program on every frame (vectors, intersections, barcodes).
+
+    Prints one row per feature (or JSON ``frame``, ``vector``, ``intersection``,
+    ``barcode`` and ``summary`` records); --out draws them as PixyMon's line
+    view. Coordinates are Pixy2's 79x52 line grid.
+    """
+    import cv2
+
+    from pyxy.line.pixy2 import GRID_SIZE, LineTracker, draw_features
+
+    source = _open_source(args.input, args.frames)
+    video_out: _VideoOut | None = None
+    tracker = LineTracker()
+    LineTracker().process(np.zeros((208, 316), np.uint8))  # untimed: loads (or compiles) the numba kernel
+    times_us: list[float] = []
+    counts = [0, 0, 0]
+    try:
+        if args.out is not None:
+            _check_out(args.out, source.kind)
+            if source.kind != "image":
+                video_out = _VideoOut(args.out, source.fps, (source.width, source.height))
+        for index, frame in enumerate(source.frames):
+            t0 = time.perf_counter_ns()
+            features = tracker.process(frame, t=index / source.fps if source.fps else None)
+            times_us.append((time.perf_counter_ns() - t0) / 1000)
+            found = (features.vectors, features.intersections, features.barcodes)
+            for k, items in enumerate(found):
+                counts[k] += len(items)
+            if console.json:
+                console.record({"type": "frame", "frame": index, "time_us": round(times_us[-1], 1),
+                                "vectors": len(found[0]), "intersections": len(found[1]),
+                                "barcodes": len(found[2])})  # fmt: skip
+                for v in features.vectors:
+                    primary = features.primary.vector is not None and v.index == features.primary.vector.index
+                    console.record({"type": "vector", "frame": index, "x0": v.x0, "y0": v.y0, "x1": v.x1,
+                                    "y1": v.y1, "index": v.index, "flags": v.flags, "primary": primary})  # fmt: skip
+                for n in features.intersections:
+                    branches = [{"index": b.index, "angle": b.angle} for b in n.branches]
+                    console.record({"type": "intersection", "frame": index, "x": n.x, "y": n.y,
+                                    "branches": branches})  # fmt: skip
+                for b in features.barcodes:
+                    console.record({"type": "barcode", "frame": index, "x": b.x, "y": b.y, "flags": b.flags,
+                                    "code": b.code})  # fmt: skip
+            else:
+                for v in features.vectors:
+                    console.result(
+                        f"{index:>6} vector {v.index:>3}: ({v.x0}, {v.y0}) -> ({v.x1}, {v.y1}) flags {v.flags}"
+                    )
+                for n in features.intersections:
+                    text = ", ".join(f"index {b.index} at {b.angle} deg" for b in n.branches)
+                    console.result(f"{index:>6} intersection ({n.x}, {n.y}): {text}")
+                for b in features.barcodes:
+                    console.result(f"{index:>6} barcode {b.code:>2}: ({b.x}, {b.y}) flags {b.flags}")
+            if args.out is not None:
+                drawn = draw_features(frame, features, source.channels)
+                if video_out is not None:
+                    video_out.write(drawn if source.channels == "bgr" else cv2.cvtColor(drawn, cv2.COLOR_RGB2BGR))
+                else:
+                    from pyxy.cli import write_image
+
+                    write_image(args.out, drawn)
+        if not times_us:
+            raise UsageError("INPUT", f"no frame could be read from {source.name}", "check that the file plays")
+        if video_out is not None:
+            video_out.commit()
+            video_out = None
+    finally:
+        if video_out is not None:
+            video_out.discard()
+        if source.release is not None:
+            source.release()
+    frames = len(times_us)
+    median_us = statistics.median(times_us)
+    console.info(
+        f"{source.name}: {frames} frame{'s' if frames != 1 else ''}, {counts[0]} vectors, {counts[1]} intersections, "
+        f"{counts[2]} barcodes on the {GRID_SIZE[0]}x{GRID_SIZE[1]} line grid; line program "
+        f"{format_time_us(median_us)} per frame (median)"
+    )
+    if console.json:
+        console.record({"type": "summary", "verb": "track", "mode": "line", "input": source.name,
+                        "frames": frames, "vectors": counts[0], "intersections": counts[1],
+                        "barcodes": counts[2], "frame_us_median": round(median_us, 1), "out": args.out})  # fmt: skip
+    return 0

@@ -45,6 +45,7 @@ import numpy as np
 from pyxy._validate import describe
 from pyxy.errors import FrameError, FrameTypeError, ParameterError, ParameterTypeError
 from pyxy.line import _pixy2_frame as F
+from pyxy.line._pixy2_draw import draw_features
 from pyxy.line._pixy2_kernels import (
     COLS,
     GRID_H,
@@ -70,6 +71,7 @@ __all__ = [
     "PointMap",
     "Primary",
     "TrackerState",
+    "draw_features",
     "green_from_bayer",
     "green_plane",
 ]
