@@ -1271,7 +1271,7 @@ def demo(args: argparse.Namespace, console: Console) -> int:
 # --------------------------------------------------------------------------- verbs in their own modules
 
 # Each registers itself with @verb on import; after everything above, which they use.
-from pyxy import _cli_convert, _cli_export_c, _cli_studio, _cli_teach, _cli_track  # noqa: E402, F401
+from pyxy import _cli_camera, _cli_convert, _cli_export_c, _cli_studio, _cli_teach, _cli_track  # noqa: E402, F401
 from pyxy.devices import _cli_emulate  # noqa: E402, F401
 from pyxy.firmware import _cli as _firmware_cli  # noqa: E402, F401  (teach --firmware; after _cli_teach)
 from pyxy.line import _cli as _line_cli  # noqa: E402, F401
