@@ -376,7 +376,8 @@ class StudioServer:
         loop = asyncio.get_running_loop()
         deadline = loop.time()
         while True:
-            period = 0.0 if self.source.kind == "camera" else 1.0 / self.source.fps
+            # A camera paces itself (a read waits for its next frame), but not once it is lost.
+            period = 1.0 / 120.0 if self.source.kind == "camera" else 1.0 / self.source.fps
             try:
                 if not self._pages:
                     await asyncio.sleep(0.05)
