@@ -392,12 +392,14 @@ def find_nadirs(grid: list[int], nodes: list[Point], d: int) -> list[Nadir]:
         by_pair[(lp, lq)] = nadir
         nadirs.append(nadir)
 
-    d2 = d * d
-    labels = [_label(grid, p) for p in nodes]
-    for i, a in enumerate(nodes):
-        for j in range(i + 1, len(nodes)):
-            if labels[i] != labels[j] and dist2(a, nodes[j]) <= d2:
-                add(a, nodes[j])
+    if nodes:
+        # The pair pass, vectorised: pairs i < j in row-major order, as the nested loops take them.
+        xy = np.array(nodes, np.int64)
+        labels = np.array([_label(grid, p) for p in nodes], np.int64)
+        near = ((xy[:, None, :] - xy[None, :, :]) ** 2).sum(axis=2) <= d * d
+        near &= labels[:, None] != labels[None, :]
+        for i, j in zip(*np.nonzero(np.triu(near, 1)), strict=True):
+            add(nodes[i], nodes[j])
     for p in nodes:
         x, y = p
         l0 = _label(grid, p)
