@@ -412,3 +412,20 @@ def test_frames_of_any_size_and_bayer() -> None:
     raw = np.full((418, 648), LIGHT, np.uint8)
     raw[:, 300:316] = DARK
     assert LineTracker().process_bayer(raw).vectors == a
+
+
+def test_intersection_needs_the_same_branch_count() -> None:
+    # §5.8.5: a LEADING primary intersection accepts a candidate only with as many lines as it stored.
+    four = y_plane()
+    bar(four, 23.5, 41, 75)  # a fourth branch to the right
+    tracker = LineTracker()
+    y = y_plane()
+    states = []
+    turned_at = None
+    for k, plane in enumerate([y, y, y, four, y, y]):
+        reply = tracker.process_green(plane).reply("main")
+        states.append(int(tracker._pit.state))
+        if reply.intersections and turned_at is None:
+            turned_at = k
+    assert states == [2, 3, 2, 3, 2, 3]  # LEADING at power-up; INVALID at acquisition; the 4 lines: a miss
+    assert turned_at == 5  # two frames later than with the Y alone (frame 3)
