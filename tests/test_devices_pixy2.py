@@ -1,16 +1,24 @@
-"""The Pixy2 client: against the emulator's device (in memory and on a real pty with pyserial),
-and against a scripted fake device for errors, retries, garbage and timeouts."""
+"""The Pixy2 client: the driver of pyxy.devices.exchange over a link.
+
+In memory, against the emulator's device and against a scripted fake device
+(errors, retries, garbage, timeouts), with no threads and no sleeps: the
+links answer at once and ``pyxy.devices.pixy2`` runs on a fake clock that
+moves only when the client waits. The rules themselves are tested event by
+event in ``test_exchange_pixy2.py``. Then on real pseudo-terminals through
+pyserial, against the emulator's server in a thread.
+"""
 
 from __future__ import annotations
 
 import os
 import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 
 import numpy as np
 import pytest
 
+import pyxy.devices.pixy2 as pixy2_module
 from blocking_fd import BlockingFdLink
 from pyxy import Block
 from pyxy.devices import LoopbackLink, SerialLink
@@ -30,20 +38,104 @@ def _key(block: Block) -> tuple[int | None, ...]:
     return (block.signature, block.x, block.y, block.width, block.height, block.angle, block.index, block.age)
 
 
+class FakeClock:
+    """``time.monotonic`` and ``time.sleep`` for the client: time moves only when it waits."""
+
+    def __init__(self) -> None:
+        self.now = 1000.0
+
+    def monotonic(self) -> float:
+        return self.now
+
+    def sleep(self, seconds: float) -> None:
+        self.now += max(0.0, seconds)
+
+
 @pytest.fixture
-def served() -> Iterator[tuple[Pixy2, Pixy2Device]]:
-    host, device_end = LoopbackLink.pair()
+def clock(monkeypatch: pytest.MonkeyPatch) -> FakeClock:
+    fake = FakeClock()
+    monkeypatch.setattr(pixy2_module, "time", fake)
+    return fake
+
+
+Answer = bytes | Sequence[tuple[float, bytes]] | Callable[[p2.Packet], bytes]
+
+
+class ScriptedLink:
+    """A link to a fake camera: each request written gets the next scripted answer, on the fake clock.
+
+    An answer is bytes (there at once), ``(delay, bytes)`` pairs (arriving
+    that many seconds after the request), or a function of the request.
+    Reads return what has arrived; with nothing there they move the clock
+    to the next arrival or by their whole timeout.
+    """
+
+    def __init__(
+        self,
+        clock: FakeClock,
+        script: Sequence[Answer] = (),
+        *,
+        on_request: Callable[[p2.Packet], Answer | None] | None = None,
+    ) -> None:
+        self.clock = clock
+        self.script = list(script)
+        self.on_request = on_request
+        self.requests: list[p2.Packet] = []
+        self.parser = p2.Parser()
+        self.incoming: list[tuple[float, bytes]] = []
+
+    def arrive(self, data: bytes, delay: float = 0.0) -> None:
+        self.incoming.append((self.clock.now + delay, data))
+        self.incoming.sort(key=lambda item: item[0])
+
+    def write(self, data: bytes, timeout: float | None = None) -> None:
+        for packet in self.parser.feed(data):
+            self.requests.append(packet)
+            answer = self.on_request(packet) if self.on_request else (self.script.pop(0) if self.script else None)
+            if callable(answer):
+                answer = answer(packet)
+            if isinstance(answer, bytes):
+                self.arrive(answer)
+            elif answer is not None:
+                for delay, part in answer:
+                    self.arrive(part, delay)
+
+    def read(self, n: int, timeout: float | None) -> bytes:
+        if not self.incoming or self.incoming[0][0] > self.clock.now:
+            wait = float("inf") if timeout is None else timeout
+            if self.incoming and self.incoming[0][0] <= self.clock.now + wait:
+                self.clock.now = self.incoming[0][0]
+            else:
+                self.clock.sleep(wait)
+                return b""
+        arrival, data = self.incoming.pop(0)
+        if len(data) > n:
+            self.incoming.insert(0, (arrival, data[n:]))
+        return data[:n]
+
+    def close(self) -> None:
+        pass
+
+
+def device_link(
+    clock: FakeClock, device: Pixy2Device, before: Callable[[p2.Packet], None] | None = None
+) -> ScriptedLink:
+    """A link to the emulator's device, answering each request at once (``before`` sees it first)."""
+
+    def answer(packet: p2.Packet) -> bytes | None:
+        if before is not None:
+            before(packet)
+        reply = device.handle(packet)
+        return None if reply is None else p2.encode(reply)
+
+    return ScriptedLink(clock, on_request=answer)
+
+
+@pytest.fixture
+def served(clock: FakeClock) -> Iterator[tuple[Pixy2, Pixy2Device]]:
     device = Pixy2Device()
-    server = Pixy2Server(device_end, device)
-    thread = threading.Thread(target=server.serve, args=(0.01,), daemon=True)
-    thread.start()
-    pixy = Pixy2(host, timeout=5.0)
-    try:
+    with Pixy2(device_link(clock, device), timeout=5.0) as pixy:
         yield pixy, device
-    finally:
-        server.stop()
-        thread.join(5)
-        pixy.close()
 
 
 def test_camera_calls(served: tuple[Pixy2, Pixy2Device]) -> None:
@@ -65,16 +157,19 @@ def test_controls_reach_the_device(served: tuple[Pixy2, Pixy2Device]) -> None:
         pixy.set_servos(1001, 0)
 
 
-def test_get_blocks_polls_on_busy_until_a_frame(served: tuple[Pixy2, Pixy2Device]) -> None:
-    pixy, device = served
-    timer = threading.Timer(0.05, device.new_frame, args=(BLOCKS,))
-    timer.start()
-    try:
-        blocks = pixy.get_blocks()
-    finally:
-        timer.join()
+def test_get_blocks_polls_on_busy_until_a_frame(clock: FakeClock) -> None:
+    device = Pixy2Device()
+    seen: list[p2.Packet] = []
+
+    def frame_after_three_polls(packet: p2.Packet) -> None:
+        seen.append(packet)
+        if len(seen) == 4:
+            device.new_frame(BLOCKS)
+
+    pixy = Pixy2(device_link(clock, device, frame_after_three_polls), timeout=5.0)
+    blocks = pixy.get_blocks()
     assert [_key(b) for b in blocks] == [_key(b) for b in BLOCKS]
-    assert pixy.stats.busy >= 1
+    assert pixy.stats.busy == 3
     device.new_frame(BLOCKS)
     assert [b.signature for b in pixy.get_blocks(sigmap=0x02)] == [2]
     device.new_frame(BLOCKS)
@@ -151,7 +246,7 @@ def test_requests_during_a_program_change(served: tuple[Pixy2, Pixy2Device]) -> 
     # meet "program changing", which the client retries until the program runs.
     pixy, device = served
     device.prog_changing_replies = 2
-    pixy._call(p2.ChangeProg("video"), p2.ResultReply)  # starts the change, answered 0
+    assert device.handle(p2.ChangeProg("video")) == p2.ResultReply(0)  # starts the change
     assert device.program == "color_connected_components"
     assert pixy.get_fps() == 60  # during the change, answered
     assert pixy.get_resolution() == (316, 208)  # "program changing" once, then the video program runs
@@ -179,45 +274,13 @@ def test_arguments_are_checked() -> None:
 # --------------------------------------------------------------------------- a scripted fake device
 
 
-class ScriptedDevice:
-    """Answers each request with the next scripted bytes (a function of the request, or fixed bytes)."""
-
-    def __init__(self, link: LoopbackLink, script: list[bytes | Callable[[p2.Packet], bytes]]) -> None:
-        self.link = link
-        self.script = list(script)
-        self.requests: list[p2.Packet] = []
-        self.parser = p2.Parser()
-        self._stop = threading.Event()
-        self.thread = threading.Thread(target=self._run, daemon=True)
-        self.thread.start()
-
-    def _run(self) -> None:
-        while not self._stop.is_set():
-            data = self.link.read(4096, 0.01)
-            for packet in self.parser.feed(data) if data else []:
-                self.requests.append(packet)
-                if self.script:
-                    answer = self.script.pop(0)
-                    self.link.write(answer(packet) if callable(answer) else answer)
-
-    def stop(self) -> None:
-        self._stop.set()
-        self.thread.join(5)
-
-
 @pytest.fixture
-def scripted() -> Iterator[Callable[[list[bytes | Callable[[p2.Packet], bytes]]], tuple[Pixy2, ScriptedDevice]]]:
-    made: list[ScriptedDevice] = []
+def scripted(clock: FakeClock) -> Callable[[Sequence[Answer]], tuple[Pixy2, ScriptedLink]]:
+    def make(script: Sequence[Answer]) -> tuple[Pixy2, ScriptedLink]:
+        link = ScriptedLink(clock, script)
+        return Pixy2(link, timeout=0.5), link
 
-    def make(script: list[bytes | Callable[[p2.Packet], bytes]]) -> tuple[Pixy2, ScriptedDevice]:
-        host, device_end = LoopbackLink.pair()
-        device = ScriptedDevice(device_end, script)
-        made.append(device)
-        return Pixy2(host, timeout=0.5), device
-
-    yield make
-    for device in made:
-        device.stop()
+    return make
 
 
 def _corrupt(packet: p2.Packet) -> bytes:
@@ -229,14 +292,18 @@ def _corrupt(packet: p2.Packet) -> bytes:
 RESOLUTION = p2.encode(p2.ResolutionReply(316, 208))
 
 
-def test_checksum_failure_is_retried_once(scripted: Callable[..., tuple[Pixy2, ScriptedDevice]]) -> None:
-    pixy, device = scripted([_corrupt(p2.ResolutionReply(316, 208)), RESOLUTION])
+def test_checksum_failure_is_retried_once(
+    scripted: Callable[..., tuple[Pixy2, ScriptedLink]], clock: FakeClock
+) -> None:
+    pixy, link = scripted([_corrupt(p2.ResolutionReply(316, 208)), RESOLUTION])
+    start = clock.now
     assert pixy.get_resolution() == (316, 208)
     assert pixy.stats.checksum_retries == 1
-    assert len(device.requests) == 2
+    assert len(link.requests) == 2
+    assert clock.now == pytest.approx(start + pixy.inter_byte_timeout)  # sent again once the line was quiet
 
 
-def test_checksum_failure_twice_is_raised(scripted: Callable[..., tuple[Pixy2, ScriptedDevice]]) -> None:
+def test_checksum_failure_twice_is_raised(scripted: Callable[..., tuple[Pixy2, ScriptedLink]]) -> None:
     bad = _corrupt(p2.ResolutionReply(316, 208))
     pixy, _ = scripted([bad, bad, RESOLUTION])
     with pytest.raises(DeviceError, match="checksum") as info:
@@ -244,7 +311,7 @@ def test_checksum_failure_twice_is_raised(scripted: Callable[..., tuple[Pixy2, S
     assert info.value.code is None
 
 
-def test_garbage_and_stale_replies_are_skipped(scripted: Callable[..., tuple[Pixy2, ScriptedDevice]]) -> None:
+def test_garbage_and_stale_replies_are_skipped(scripted: Callable[..., tuple[Pixy2, ScriptedLink]]) -> None:
     garbage = bytes(range(256)) + b"\xaf\xc1\x21\x0e"  # ends with a false header
     stale = p2.encode(p2.ResultReply(0))
     pixy, _ = scripted([garbage + stale + RESOLUTION])
@@ -252,57 +319,50 @@ def test_garbage_and_stale_replies_are_skipped(scripted: Callable[..., tuple[Pix
     assert pixy.stats.stale_replies == 1
 
 
-def test_reply_split_byte_by_byte(scripted: Callable[..., tuple[Pixy2, ScriptedDevice]]) -> None:
-    pixy, device = scripted([])
+def test_reply_split_byte_by_byte(scripted: Callable[..., tuple[Pixy2, ScriptedLink]]) -> None:
     reply = p2.encode(p2.BlocksReply.from_blocks(BLOCKS))
-
-    def dribble(_: p2.Packet) -> bytes:
-        for byte in reply[:-1]:
-            device.link.write(bytes((byte,)))
-        return reply[-1:]
-
-    device.script = [dribble]
+    pixy, _ = scripted([[(0.001 * i, reply[i : i + 1]) for i in range(len(reply))]])
     assert [_key(b) for b in pixy.get_blocks()] == [_key(b) for b in BLOCKS]
 
 
-def test_error_reply_carries_the_named_code(scripted: Callable[..., tuple[Pixy2, ScriptedDevice]]) -> None:
+def test_error_reply_carries_the_named_code(scripted: Callable[..., tuple[Pixy2, ScriptedLink]]) -> None:
     pixy, _ = scripted([p2.encode(p2.ErrorReply(p2.ErrorCode.SER_ERROR_BUTTON_OVERRIDE))])
     with pytest.raises(DeviceError, match="SER_ERROR_BUTTON_OVERRIDE") as info:
         pixy.get_blocks()
     assert info.value.code is p2.ErrorCode.SER_ERROR_BUTTON_OVERRIDE
 
 
-def test_busy_on_a_setter_is_an_error(scripted: Callable[..., tuple[Pixy2, ScriptedDevice]]) -> None:
+def test_busy_on_a_setter_is_an_error(scripted: Callable[..., tuple[Pixy2, ScriptedLink]]) -> None:
     pixy, _ = scripted([p2.encode(p2.ErrorReply(p2.ErrorCode.SER_ERROR_BUSY))])
     with pytest.raises(DeviceError) as info:
         pixy.set_led(1, 2, 3)
     assert info.value.code is p2.ErrorCode.SER_ERROR_BUSY
 
 
-def test_silence_is_a_timeout(scripted: Callable[..., tuple[Pixy2, ScriptedDevice]]) -> None:
+def test_silence_is_a_timeout(scripted: Callable[..., tuple[Pixy2, ScriptedLink]], clock: FakeClock) -> None:
     pixy, _ = scripted([])
+    start = clock.now
     with pytest.raises(DeviceTimeout, match="GetVersion") as info:
         pixy.get_version()
+    assert clock.now == start + 0.5
     assert isinstance(info.value, TimeoutError)
     assert isinstance(info.value, PyxyError)
     assert pixy.stats.timeouts == 1
 
 
-def test_endless_busy_is_a_timeout(scripted: Callable[..., tuple[Pixy2, ScriptedDevice]]) -> None:
+def test_endless_busy_is_a_timeout(scripted: Callable[..., tuple[Pixy2, ScriptedLink]]) -> None:
     busy = p2.encode(p2.ErrorReply(p2.ErrorCode.SER_ERROR_BUSY))
     pixy, _ = scripted([busy] * 100_000)
     with pytest.raises(DeviceTimeout):
         pixy.get_blocks()
-    assert pixy.stats.busy > 0
+    assert pixy.stats.busy > 100
 
 
-def test_late_reply_is_not_taken_for_the_next_call(scripted: Callable[..., tuple[Pixy2, ScriptedDevice]]) -> None:
-    pixy, device = scripted([])
+def test_late_reply_is_not_taken_for_the_next_call(scripted: Callable[..., tuple[Pixy2, ScriptedLink]]) -> None:
+    pixy, link = scripted([[(0.6, p2.encode(p2.ResolutionReply(1, 1)))], RESOLUTION])  # answered after the timeout
     with pytest.raises(DeviceTimeout):
         pixy.get_resolution()
-    device.link.write(p2.encode(p2.ResolutionReply(1, 1)))  # the late answer
-    device.script = [RESOLUTION]
-    time.sleep(0.05)
+    link.clock.sleep(0.2)  # the late answer is waiting on the link
     assert pixy.get_resolution() == (316, 208)
 
 
@@ -319,7 +379,7 @@ VERSION = p2.encode(p2.VersionReply(0x2222, 3, 0, 18, "general"))
     ],
 )
 def test_noise_before_every_reply_loses_no_call(
-    scripted: Callable[..., tuple[Pixy2, ScriptedDevice]], noise: str
+    scripted: Callable[..., tuple[Pixy2, ScriptedLink]], noise: str
 ) -> None:
     pixy, _ = scripted([bytes.fromhex(noise) + VERSION] * 20)
     for _ in range(20):
@@ -329,22 +389,16 @@ def test_noise_before_every_reply_loses_no_call(
 
 
 def test_noise_that_fails_its_checksum_is_not_a_damaged_reply(
-    scripted: Callable[..., tuple[Pixy2, ScriptedDevice]],
+    scripted: Callable[..., tuple[Pixy2, ScriptedLink]],
 ) -> None:
     # A false version header takes the reply's first bytes and fails its checksum
     # before the rest of the reply has arrived: the client must read on, not resend.
-    pixy, device = scripted([])
-
-    def split(_: p2.Packet) -> bytes:
-        device.link.write(bytes.fromhex("af c1 0f 10 00 00") + VERSION[:16])
-        time.sleep(0.02)
-        return VERSION[16:]
-
-    device.script = [split] * 5
+    split = [(0.0, bytes.fromhex("af c1 0f 10 00 00") + VERSION[:16]), (0.02, VERSION[16:])]
+    pixy, link = scripted([split] * 5)
     for _ in range(5):
         assert pixy.get_version().firmware_type == "general"
     assert pixy.stats.checksum_retries == 0
-    assert len(device.requests) == 5
+    assert len(link.requests) == 5
 
 
 def test_client_options_are_checked() -> None:

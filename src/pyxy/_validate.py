@@ -97,3 +97,17 @@ def check_int(value: Any, name: str, *, minimum: int, maximum: int = MAX_INT, al
     if not minimum <= number <= maximum:
         raise ParameterError(f"{name} must be in {minimum}..{maximum}, got {number}")
     return number
+
+
+def check_seconds(value: Any, name: str, *, allow_zero: bool = False) -> float:
+    """Return ``value`` as a ``float`` number of seconds, > 0 (>= 0 with ``allow_zero``); bools are refused.
+
+    NaN is refused; infinity (wait forever) passes.
+    """
+    bound = ">= 0" if allow_zero else "> 0"
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ParameterTypeError(f"{name} must be a number of seconds {bound}, got {describe(value)}")
+    seconds = float(value)
+    if not (seconds >= 0 if allow_zero else seconds > 0):
+        raise ParameterError(f"{name} must be a number of seconds {bound}, got {value!r}")
+    return seconds

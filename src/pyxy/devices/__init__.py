@@ -2,8 +2,8 @@
 
 Data flow::
 
-    Pixy2 client:  request packet --pixy2.encode--> link.write
-                   link.read --pixy2.Parser--> reply packet (retries, errors, timeouts here)
+    Pixy2 client:  request --Pixy2Exchange (the rules: retries, errors, timeouts; no I/O)--> Send bytes
+                   --link.write; link.read--> bytes --Pixy2Exchange.receive_data--> the reply or an error
     Pixy1Reader:   link.read --pixy1.Decoder--> frames; commands --encode_command--> link.write
     USB:           UsbLink (pyusb) --ChirpHost (chirp.Session)--> calls; Pixy2 through SerPacketLink (ser_packet);
                    ChirpCamera: raw frames, parameters
@@ -15,6 +15,7 @@ a missing one raises :class:`pyxy.errors.MissingExtraError` naming the extra.
 from __future__ import annotations
 
 from pyxy.devices.chirp import ChirpCamera, ChirpHost, ChirpHostStats, SerPacketLink
+from pyxy.devices.exchange import Pixy2Exchange
 from pyxy.devices.links import EXTRAS, PIXY_I2C_ADDRESS, FdLink, I2cLink, Link, LoopbackLink, SerialLink, SpiLink
 from pyxy.devices.pixy1 import Pixy1Reader
 from pyxy.devices.pixy2 import Pixy2, Pixy2Stats
@@ -32,6 +33,7 @@ __all__ = [
     "LoopbackLink",
     "Pixy1Reader",
     "Pixy2",
+    "Pixy2Exchange",
     "Pixy2Stats",
     "SerPacketLink",
     "SerialLink",

@@ -1,12 +1,24 @@
 """A host client for a real Pixy2 (or ``pyxy emulate``), over any :class:`~pyxy.devices.Link`.
 
-Data flow (one call)::
+The rules of the exchange (retries, stale replies, timeouts) are a state
+machine without I/O, :class:`pyxy.devices.exchange.Pixy2Exchange`; this
+module drives it over a link, as ``Pixy2Server.step`` drives the emulator's
+device. Data flow (one call)::
 
-    Pixy2.get_blocks(...) -> GetBlocks packet --pixy2.encode--> link.write (bounded by the deadline)
-    link.read (until the deadline) --pixy2.Parser.feed--> packets
+    Pixy2.get_blocks(...) -> GetBlocks packet --exchange.start(request, now, timeout)-->
+    exchange.next_event(time.monotonic()):
+        Send(data, deadline)  -> the link drained (drain=True) --> link.write(data, deadline - now)
+                                 --> exchange.sent() | exchange.send_failed(reason) on DeviceTimeout
+        Receive(until)        -> link.read(read_size, until - now) --> exchange.receive_data(bytes)
+        Pause(until)          -> time.sleep(until - now)
+        Done(reply)           -> returned (blocks, a version, a result, ...)
+        Failed(error)         -> raised (DeviceError, DeviceTimeout)
+
+What the exchange does with what comes back::
+
         no byte for inter_byte_timeout -> Parser.flush(): a header still waiting for its
            while the parser holds some     payload was noise; the search resumes after its sync
-        the expected reply          -> returned (blocks, a version, a result, ...)
+        the expected reply          -> returned
         ERROR "program changing"    -> the request is sent again (every call, line calls too)
         changeProg RESULT 0         -> asked again until the result is positive: the
                                        program runs (as the host libraries poll)
@@ -49,67 +61,30 @@ noise included, counted).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 from types import TracebackType
 from typing import Any, TypeVar
 
+from pyxy._validate import check_int, check_seconds
 from pyxy.blocks import Blocks
+from pyxy.devices.exchange import (
+    INTER_BYTE_TIMEOUT,
+    Done,
+    Failed,
+    Pause,
+    Pixy2Exchange,
+    Pixy2Stats,
+    Receive,
+    Send,
+)
 from pyxy.devices.links import PIXY_I2C_ADDRESS, I2cLink, Link, SerialLink, SpiLink
-from pyxy.errors import DeviceError, DeviceTimeout, ParameterError
+from pyxy.errors import DeviceTimeout
 from pyxy.protocol import pixy2 as p2
 
 __all__ = ["INTER_BYTE_TIMEOUT", "Pixy2", "Pixy2Stats"]
 
 _R = TypeVar("_R", bound=p2.Reply)
 
-#: Pause before asking again after "busy" or "program changing" (the Arduino library waits 500 us to 1 ms).
-_RETRY_PAUSE = 0.0005
-#: Seconds without a byte after which a header still waiting for its payload is taken for noise.
-#: A Pixy2 sends a reply in one go (its UART, SPI and I2C transmit from a buffer); a USB-serial
-#: adapter may hold bytes for its latency timer (16 ms on FTDI chips), so this leaves room for that.
-INTER_BYTE_TIMEOUT = 0.05
 _DRAIN_READS = 8  # at most this many non-blocking reads to empty a link before a request
-
-
-@dataclass(slots=True)
-class Pixy2Stats:
-    """What a :class:`Pixy2` client has done so far (counters only grow).
-
-    Attributes
-    ----------
-    requests:
-        Requests sent, retries included.
-    busy:
-        "Busy" answers polled past (getBlocks, getFeatures with no new frame).
-    prog_changing:
-        "Program changing" answers retried.
-    checksum_retries:
-        Requests sent again because their reply arrived with a failed
-        checksum (and no good reply followed before the line went quiet).
-    flushes:
-        Times the line went quiet while the parser held bytes back (a
-        header waiting for its payload, or what may begin one) and it
-        searched past them: noise that looked like the start of a packet.
-    stale_replies:
-        Replies of another type skipped (late answers to earlier calls).
-    timeouts:
-        Calls that ended in DeviceTimeout.
-    """
-
-    requests: int = 0
-    busy: int = 0
-    prog_changing: int = 0
-    checksum_retries: int = 0
-    flushes: int = 0
-    stale_replies: int = 0
-    timeouts: int = 0
-
-
-class _ChecksumFailed:
-    pass
-
-
-_CHECKSUM_FAILED = _ChecksumFailed()
 
 
 class Pixy2:
@@ -140,6 +115,16 @@ class Pixy2:
         ``(width, height)`` getBlocks' blocks must lie in (default Pixy2's
         316x208); see :func:`pyxy.protocol.pixy2.block_fields_ok`.
 
+    Attributes
+    ----------
+    exchange:
+        The :class:`~pyxy.devices.exchange.Pixy2Exchange` holding the rules and the counters.
+    stats:
+        :class:`Pixy2Stats`: requests, busy and "program changing" answers
+        retried, checksum retries, flushes, stale replies, timeouts.
+    resolution:
+        ``(width, height)`` from the last getResolution (None before one).
+
     Examples
     --------
     ::
@@ -161,26 +146,26 @@ class Pixy2:
         inter_byte_timeout: float = INTER_BYTE_TIMEOUT,
         frame_size: tuple[int, int] = p2.FRAME_SIZE,
     ) -> None:
-        if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) or not timeout > 0:
-            raise ParameterError(f"timeout must be a number of seconds > 0, got {timeout!r}")
-        if isinstance(read_size, bool) or not isinstance(read_size, int) or read_size < 1:
-            raise ParameterError(f"read_size must be an int >= 1, got {read_size!r}")
-        if (
-            isinstance(inter_byte_timeout, bool)
-            or not isinstance(inter_byte_timeout, (int, float))
-            or not inter_byte_timeout > 0
-        ):
-            raise ParameterError(f"inter_byte_timeout must be a number of seconds > 0, got {inter_byte_timeout!r}")
-        p2.Parser(frame_size=frame_size)  # raises ParameterError for a frame_size that is no (width, height)
-        self._frame_size = frame_size
-        self.inter_byte_timeout = float(inter_byte_timeout)
+        self.timeout = check_seconds(timeout, "timeout")
+        self._read_size = check_int(read_size, "read_size", minimum=1)
+        self.exchange = Pixy2Exchange(checksum=checksum, inter_byte_timeout=inter_byte_timeout, frame_size=frame_size)
         self.link = link
-        self.timeout = float(timeout)
-        self._checksum = bool(checksum)
         self._drain = bool(drain)
-        self._read_size = read_size
-        self.stats = Pixy2Stats()
         self.resolution: tuple[int, int] | None = None
+
+    @property
+    def stats(self) -> Pixy2Stats:
+        """What this client has done so far: requests, retries, stale replies, timeouts (:class:`Pixy2Stats`)."""
+        return self.exchange.stats
+
+    @property
+    def inter_byte_timeout(self) -> float:
+        """Seconds of quiet after which a header waiting for its payload is taken for noise (see the parameter)."""
+        return self.exchange.inter_byte_timeout
+
+    @inter_byte_timeout.setter
+    def inter_byte_timeout(self, seconds: float) -> None:
+        self.exchange.inter_byte_timeout = check_seconds(seconds, "inter_byte_timeout")
 
     # ------------------------------------------------------------------ opening
 
@@ -243,7 +228,7 @@ class Pixy2:
 
     def get_fps(self) -> int:
         """Frames per second the camera runs at."""
-        return self._result(p2.GetFPS(), "getFPS")
+        return self._result(p2.GetFPS())
 
     # ------------------------------------------------------------------ colour tracking
 
@@ -261,25 +246,25 @@ class Pixy2:
         max_blocks:
             At most this many (255: all that fit one reply, 18).
         """
-        return self._call(p2.GetBlocks(sigmap, max_blocks), p2.BlocksReply, poll_busy=True).blocks
+        return self._call(p2.GetBlocks(sigmap, max_blocks), p2.BlocksReply).blocks
 
     # ------------------------------------------------------------------ controls
 
     def set_lamp(self, upper: bool | int, lower: bool | int) -> None:
         """Switch the two white LEDs (``upper``) and the RGB LED at full white (``lower``)."""
-        self._result(p2.SetLamp(int(upper), int(lower)), "setLamp")
+        self._result(p2.SetLamp(int(upper), int(lower)))
 
     def set_led(self, red: int, green: int, blue: int) -> None:
         """Set the RGB LED's colour, 0..255 per channel."""
-        self._result(p2.SetLED(red, green, blue), "setLED")
+        self._result(p2.SetLED(red, green, blue))
 
     def set_servos(self, pan: int, tilt: int) -> None:
         """Move the pan and tilt servos, 0..1000 each (500 is the centre)."""
-        self._result(p2.SetServos(pan, tilt), "setServos")
+        self._result(p2.SetServos(pan, tilt))
 
     def set_camera_brightness(self, brightness: int) -> None:
         """Set the camera's brightness (exposure), 0..255."""
-        self._result(p2.SetCameraBrightness(brightness), "setCameraBrightness")
+        self._result(p2.SetCameraBrightness(brightness))
 
     def change_prog(self, name: str) -> int:
         """Run the first program whose name starts with ``name`` ("color_connected", "line", "video").
@@ -297,25 +282,7 @@ class Pixy2:
         DeviceTimeout
             The program did not start within the timeout.
         """
-        deadline = time.monotonic() + self.timeout
-        what = f"changeProg({name!r})"
-        late = f"Pixy2 {what}: the program did not start within {self.timeout:g} s"
-        polls = 0
-        while True:
-            try:
-                result = self._result(p2.ChangeProg(name), what, deadline)
-            except DeviceTimeout:
-                if polls:  # it answered "changing" until the time was up
-                    raise DeviceTimeout(late) from None
-                raise
-            if result > 0:
-                break
-            polls += 1
-            self.stats.prog_changing += 1
-            if time.monotonic() >= deadline:
-                self.stats.timeouts += 1
-                raise DeviceTimeout(late)
-            self._pause(deadline)
+        result = self._call(p2.ChangeProg(name), p2.ResultReply).value
         self.get_resolution()
         return result
 
@@ -324,134 +291,84 @@ class Pixy2:
     def get_main_features(self, features: int = 0x07) -> p2.FeaturesReply:
         """The primary vector and what it meets, of a new frame (polls on busy)."""
         request = p2.GetFeatures(p2.FeatureRequest.LINE_GET_MAIN_FEATURES, features)
-        return self._call(request, p2.FeaturesReply, poll_busy=True)
+        return self._call(request, p2.FeaturesReply)
 
     def get_all_features(self, features: int = 0x07) -> p2.FeaturesReply:
         """Every vector, intersection and barcode of a new frame (polls on busy)."""
         request = p2.GetFeatures(p2.FeatureRequest.LINE_GET_ALL_FEATURES, features)
-        return self._call(request, p2.FeaturesReply, poll_busy=True)
+        return self._call(request, p2.FeaturesReply)
 
     def set_mode(self, mode: int) -> None:
         """Line-tracking options (``pyxy.protocol.pixy2.LineMode`` bits)."""
-        self._result(p2.SetMode(mode), "setMode")
+        self._result(p2.SetMode(mode))
 
     def set_next_turn(self, angle: int) -> None:
         """Take the branch nearest ``angle`` degrees at the next intersection (0 straight, +90 left)."""
-        self._result(p2.SetNextTurn(angle), "setNextTurn")
+        self._result(p2.SetNextTurn(angle))
 
     def set_default_turn(self, angle: int) -> None:
         """The branch angle taken at intersections when no next turn is set."""
-        self._result(p2.SetDefaultTurn(angle), "setDefaultTurn")
+        self._result(p2.SetDefaultTurn(angle))
 
     def set_vector(self, index: int) -> None:
         """Make the vector with this tracking index the primary one (manual vector select mode)."""
-        self._result(p2.SetVector(index), "setVector")
+        self._result(p2.SetVector(index))
 
     def reverse_vector(self) -> None:
         """Swap the primary vector's head and tail."""
-        self._result(p2.ReverseVector(), "reverseVector")
+        self._result(p2.ReverseVector())
 
     # ------------------------------------------------------------------ video
 
     def get_rgb(self, x: int, y: int, saturate: bool = True) -> tuple[int, int, int]:
         """The colour ``(r, g, b)`` around (x, y), averaged over 5x5; ``saturate`` scales it to full brightness."""
-        value = self._result(p2.GetRGB(x, y, saturate), f"getRGB({x}, {y})")
+        value = self._result(p2.GetRGB(x, y, saturate))
         return (value >> 16) & 0xFF, (value >> 8) & 0xFF, value & 0xFF
 
     # ------------------------------------------------------------------ the exchange
 
-    def _result(self, request: p2.Request, what: str, deadline: float | None = None) -> int:
-        value = self._call(request, p2.ResultReply, deadline=deadline).value
-        if value < 0:
-            try:
-                code: int = p2.ErrorCode(value)
-                name = code.name  # type: ignore[attr-defined]
-            except ValueError:
-                code, name = value, str(value)
-            raise DeviceError(f"Pixy2 {what} failed: result {name}", code)
-        return value
+    def call(self, request: p2.Request) -> p2.Reply:
+        """Send any request and return its reply, with every rule of the exchange (retries, timeouts).
 
-    def _call(
-        self, request: p2.Request, expected: type[_R], *, poll_busy: bool = False, deadline: float | None = None
-    ) -> _R:
-        wire = p2.encode(request, checksum=self._checksum)
-        if deadline is None:
-            deadline = time.monotonic() + self.timeout
-        checksum_retries_left = 1
-        what = type(request).__name__
+        The reply is the request's type (:func:`pyxy.devices.exchange.expected_reply`);
+        a negative RESULT, an ERROR the rules do not retry, a reply damaged
+        twice raise :class:`~pyxy.errors.DeviceError`, no reply in time
+        :class:`~pyxy.errors.DeviceTimeout`.
+        """
+        exchange = self.exchange
+        link = self.link
+        now = time.monotonic()
+        exchange.start(request, now=now, timeout=self.timeout)
         while True:
-            self._send(wire, deadline, what)
-            reply = self._receive(expected, deadline, what)
-            if reply is _CHECKSUM_FAILED:
-                if checksum_retries_left:
-                    checksum_retries_left -= 1
-                    self.stats.checksum_retries += 1
-                    continue
-                raise DeviceError(f"Pixy2 {what}: the reply's checksum failed twice", None)
-            if isinstance(reply, p2.ErrorReply):
-                code = reply.code
-                if code == p2.ErrorCode.SER_ERROR_PROG_CHANGING:
-                    self.stats.prog_changing += 1
-                    self._pause(deadline)
-                    continue
-                if code == p2.ErrorCode.SER_ERROR_BUSY and poll_busy:
-                    self.stats.busy += 1
-                    self._pause(deadline)
-                    continue
-                name = code.name if isinstance(code, p2.ErrorCode) else str(code)
-                raise DeviceError(f"Pixy2 {what} failed: {name}", code)
-            assert isinstance(reply, expected)
-            return reply
-
-    def _pause(self, deadline: float) -> None:
-        remaining = deadline - time.monotonic()
-        if remaining > 0:
-            time.sleep(min(_RETRY_PAUSE, remaining))
-
-    def _send(self, wire: bytes, deadline: float, what: str) -> None:
-        if self._drain:
-            for _ in range(_DRAIN_READS):
-                if not self.link.read(self._read_size, 0.0):
-                    break
-        remaining = deadline - time.monotonic()
-        try:
-            if remaining <= 0:
-                raise DeviceTimeout("no time left to send")
-            self.link.write(wire, remaining)
-        except DeviceTimeout as exc:
-            self.stats.timeouts += 1
-            raise DeviceTimeout(f"Pixy2 {what}: the request was not sent within {self.timeout:g} s ({exc})") from None
-        self.stats.requests += 1
-
-    def _receive(self, expected: type[p2.Reply], deadline: float, what: str) -> Any:
-        # Read until the reply, an ERROR, or the deadline. While the parser
-        # holds bytes (a header waiting for its payload) or a packet that
-        # could have been the reply failed its checksum, reads wait at most
-        # inter_byte_timeout: a quiet line then means the header was noise
-        # (flush and search on) or the reply was damaged (send again).
-        parser = p2.Parser(frame_size=self._frame_size)
-        could_be_reply = {int(expected.TYPE), int(p2.PacketType.PIXY_TYPE_RESPONSE_ERROR)}
-        damaged = False
-        while True:
-            remaining = deadline - time.monotonic()
-            if remaining <= 0:
-                self.stats.timeouts += 1
-                raise DeviceTimeout(f"Pixy2 {what}: no reply within {self.timeout:g} s")
-            waiting = bool(parser.buffered) or damaged
-            wait = min(remaining, self.inter_byte_timeout) if waiting else remaining
-            data = self.link.read(self._read_size, wait)
-            if data:
-                packets = parser.feed(data)
-            elif waiting and wait < remaining:  # quiet for inter_byte_timeout
-                if parser.buffered:
-                    self.stats.flushes += 1
-                packets = parser.flush()
-                if damaged and not any(isinstance(p, (expected, p2.ErrorReply)) for p in packets):
-                    return _CHECKSUM_FAILED
+            event = exchange.next_event(now)
+            if isinstance(event, Receive):
+                data = link.read(self._read_size, max(0.0, event.until - now))
+                if data:
+                    exchange.receive_data(data)
+            elif isinstance(event, Send):
+                if self._drain:  # a reply that came after an earlier call timed out is not this call's
+                    for _ in range(_DRAIN_READS):
+                        if not link.read(self._read_size, 0.0):
+                            break
+                try:
+                    link.write(event.data, max(0.0, event.deadline - time.monotonic()))
+                except DeviceTimeout as exc:
+                    exchange.send_failed(str(exc))
+                else:
+                    exchange.sent()
+            elif isinstance(event, Pause):
+                time.sleep(max(0.0, event.until - now))
+            elif isinstance(event, Done):
+                return event.reply
             else:
-                continue
-            for packet in packets:
-                if isinstance(packet, (expected, p2.ErrorReply)):
-                    return packet
-                self.stats.stale_replies += 1
-            damaged = damaged or bool(parser.damaged_types & could_be_reply)
+                assert isinstance(event, Failed)
+                raise event.error
+            now = time.monotonic()
+
+    def _call(self, request: p2.Request, expected: type[_R]) -> _R:
+        reply = self.call(request)
+        assert isinstance(reply, expected)
+        return reply
+
+    def _result(self, request: p2.Request) -> int:
+        return self._call(request, p2.ResultReply).value
