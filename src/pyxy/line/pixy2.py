@@ -37,17 +37,17 @@ import math
 import struct
 from collections.abc import Iterable
 from dataclasses import dataclass
-from enum import IntEnum, IntFlag
+from enum import IntFlag
 from typing import Any, Literal
 
 import numpy as np
 
 from pyxy._validate import describe
-from pyxy.errors import FrameError, FrameTypeError, ParameterError, ParameterTypeError
+from pyxy.errors import ParameterError, ParameterTypeError
 from pyxy.line import _pixy2_frame as F
 from pyxy.line._pixy2_draw import draw_features
+from pyxy.line._pixy2_green import BAYER_SHAPE, GREEN_SHAPE, check_plane, green_from_bayer, green_plane
 from pyxy.line._pixy2_kernels import (
-    COLS,
     GRID_H,
     GRID_W,
     GRID_WORDS,
@@ -58,6 +58,7 @@ from pyxy.line._pixy2_kernels import (
     scan_frame,
 )
 from pyxy.line._pixy2_params import LineParams
+from pyxy.line._pixy2_track import INVALIDATED, REJECT, VALIDATED, Tracker, TrackerState, assign
 from pyxy.protocol.pixy2 import Barcode, Branch, FeaturesReply, Intersection, Vector
 
 __all__ = [
@@ -76,32 +77,15 @@ __all__ = [
     "green_plane",
 ]
 
-#: The green plane's shape: 104 rows of 636 samples (spec G2).
-GREEN_SHAPE = (ROWS, COLS)
-#: The sensor window process_bayer takes: 418 lines of 648 samples (spec G1).
-BAYER_SHAPE = (418, 648)
 #: The line grid: 79 columns, 52 rows; wire coordinates are in these cells.
 GRID_SIZE = (GRID_W, GRID_H)
 #: The camera's frame period in seconds ("Min frames per second" 61).
 FRAME_PERIOD = 1 / 61
-_VIDEO = (208, 316)
-_REJECT = 0xFFFFFFFF
 _ACQUIRE_LENGTH2 = 225
 _TRACK_ANGLE = 324
-_VALIDATED = 2
-_INVALIDATED = 1
 _MAX_BRANCHES = 6
 _F180 = np.float32(180)
 _FPI = np.float32(math.pi)
-
-
-class TrackerState(IntEnum):
-    """A tracker's state (tracker.h); ``VALID``/``TRAILING``/``LEADING`` are also the getAll flags."""
-
-    VALID = 0
-    TRAILING = 1
-    LEADING = 2
-    INVALID = 3
 
 
 class PointMap(IntFlag):
@@ -111,93 +95,6 @@ class PointMap(IntFlag):
     DOWN = 0x02
     LEFT = 0x04
     RIGHT = 0x08
-
-
-class _Tracker:
-    # One tracked object (§5.1): a line (p0, p1), a barcode (Code) or an intersection.
-    __slots__ = ("created", "events", "index", "leading", "obj", "reported", "slot", "state", "timer", "trailing")
-
-    def __init__(self, obj: Any, index: int, leading: int, u: int, frame: int) -> None:
-        self.obj = obj
-        self.index = index
-        self.leading = leading
-        self.trailing = (leading + 1) >> 1
-        self.state = TrackerState.LEADING
-        self.timer = u
-        self.slot: tuple[int, Any] | None = None
-        self.events = 0
-        self.reported = 0
-        self.created = frame
-
-    def update(self, u: int) -> int:
-        hit = self.slot is not None
-        if self.slot is not None:
-            self.obj = self.slot[1]
-        elapsed = (u - self.timer) & 0xFFFF
-        raised = 0
-        state = self.state
-        if state == TrackerState.INVALID:
-            if hit:
-                if self.leading == 0:
-                    self.state, raised = TrackerState.VALID, _VALIDATED
-                else:
-                    self.state, self.timer = TrackerState.LEADING, u
-        elif state == TrackerState.LEADING:
-            if hit:
-                if elapsed >= self.leading:
-                    self.state, raised = TrackerState.VALID, _VALIDATED
-            else:
-                self.state, raised = TrackerState.INVALID, _INVALIDATED
-        elif state == TrackerState.VALID:
-            if not hit:
-                if self.trailing == 0:
-                    self.state, raised = TrackerState.INVALID, _INVALIDATED
-                else:
-                    self.state, self.timer = TrackerState.TRAILING, u
-        elif hit:
-            self.state, raised = TrackerState.VALID, _VALIDATED
-        elif elapsed >= self.trailing:
-            self.state, raised = TrackerState.INVALID, _INVALIDATED
-        self.events |= raised
-        return raised
-
-    @property
-    def present(self) -> bool:
-        return self.state in (TrackerState.VALID, TrackerState.TRAILING)
-
-
-def _assign(trackers: list[_Tracker], objects: list[Any], cost: Any) -> dict[int, _Tracker]:
-    # §5.3 step 1: passes until nothing is assigned; returns object position -> owner.
-    for tr in trackers:
-        tr.slot = None
-    owner: dict[int, _Tracker] = {}
-    assigned = True
-    while assigned:
-        assigned = False
-        for tr in trackers:
-            if tr.slot is not None:
-                continue
-            best = _REJECT
-            choice = -1
-            mine = tr.present
-            for k, obj in enumerate(objects):
-                c = cost(tr, obj)
-                if c >= best:
-                    continue
-                other = owner.get(k)
-                if other is not None:
-                    assert other.slot is not None
-                    if not (c < other.slot[0] and (mine or other.state == TrackerState.LEADING)):
-                        continue
-                best, choice = c, k
-            if choice >= 0:
-                other = owner.get(choice)
-                if other is not None:
-                    other.slot = None
-                owner[choice] = tr
-                tr.slot = (best, objects[choice])
-                assigned = True
-    return owner
 
 
 @dataclass(frozen=True, slots=True)
@@ -362,8 +259,8 @@ class LineFeatures:
         if bits & 0x04:
             if latest:
                 for tr in owner._code_trackers:
-                    if tr.events & _VALIDATED and not tr.reported & _VALIDATED:
-                        tr.reported |= _VALIDATED
+                    if tr.events & VALIDATED and not tr.reported & VALIDATED:
+                        tr.reported |= VALIDATED
                         x, y = tr.obj.center
                         codes = (Barcode(x // 8, y // 2, 0, tr.obj.code),)
                         break
@@ -392,59 +289,6 @@ class LineFeatures:
                 if used + 4 * len(codes) < 249:
                     codes.append(b)
         return FeaturesReply(tuple(vectors), tuple(inters), tuple(codes))
-
-
-def _check_plane(plane: Any, name: str, shape: tuple[int, int]) -> np.ndarray:
-    if not isinstance(plane, np.ndarray) or isinstance(plane, np.ma.MaskedArray):
-        raise FrameTypeError(f"{name} must be a numpy array of shape {shape} and dtype uint8, got {describe(plane)}")
-    if plane.dtype != np.uint8:
-        raise FrameTypeError(f"{name} must have dtype uint8, got dtype {plane.dtype}")
-    if plane.shape != shape:
-        raise FrameError(f"{name} must have shape {shape}, got {plane.shape}")
-    return np.ascontiguousarray(plane)
-
-
-def green_from_bayer(raw: np.ndarray) -> np.ndarray:
-    """The green plane of a sensor window (spec G2): ``uint8[418, 648]`` -> ``uint8[104, 636]``.
-
-    Row r takes lines A = 4r+1 (B G B G ...) at odd samples and B = 4r+2
-    (G R G R ...) at even samples, samples 0..635 of each line.
-    """
-    window = _check_plane(raw, "raw", BAYER_SHAPE)
-    out = np.empty(GREEN_SHAPE, np.uint8)
-    out[:, 1::2] = window[1:416:4, 1:COLS:2]
-    out[:, 0::2] = window[2:416:4, 0:COLS:2]
-    return out
-
-
-def green_plane(frame: np.ndarray) -> np.ndarray:
-    """The green plane pyxy builds from an ordinary frame, RGB or BGR (green is the middle channel) or grey.
-
-    The frame is resized to 316x208 (the line program's video geometry;
-    ``INTER_AREA`` when shrinking both sides, else ``INTER_LINEAR``), then
-    ``G[r, c] = video[2r, min(c // 2, 315)]``: the inverse of the spec's
-    mapping G(c, r) ~ video(c/2, 2r) (G4). A 316x208 frame is used as it is.
-    """
-    import cv2
-
-    if not isinstance(frame, np.ndarray) or isinstance(frame, np.ma.MaskedArray):
-        raise FrameTypeError(f"frame must be a numpy array (H x W x 3 or H x W, uint8), got {describe(frame)}")
-    if frame.dtype != np.uint8:
-        raise FrameTypeError(f"frame must have dtype uint8, got dtype {frame.dtype}")
-    if frame.ndim == 3 and frame.shape[2] in (1, 3, 4):
-        grey = frame[:, :, 1] if frame.shape[2] >= 3 else frame[:, :, 0]
-    elif frame.ndim == 2:
-        grey = frame
-    else:
-        raise FrameError(f"frame must be H x W x 3 (RGB or BGR), H x W x 4 or H x W (grey), got shape {frame.shape}")
-    if grey.shape[0] == 0 or grey.shape[1] == 0:
-        raise FrameError(f"frame must have at least one pixel, got shape {frame.shape}")
-    grey = np.ascontiguousarray(grey)
-    if grey.shape != _VIDEO:
-        shrink = grey.shape[0] >= _VIDEO[0] and grey.shape[1] >= _VIDEO[1]
-        grey = cv2.resize(grey, (_VIDEO[1], _VIDEO[0]), interpolation=cv2.INTER_AREA if shrink else cv2.INTER_LINEAR)
-    cols = np.minimum(np.arange(COLS) // 2, _VIDEO[1] - 1)
-    return np.ascontiguousarray(grey[0 : 2 * ROWS : 2][:, cols])
 
 
 # Flat grid indices in the start scan's order: y = 51 down to 0, x = 0..78 (§3.3).
@@ -479,7 +323,7 @@ class LineTracker:
         self.vcount = np.zeros(ROWS, np.int32)
         self._cand = np.zeros((MAX_CANDIDATES, 4), np.int32)
         # Static across program reopens (D13): the primary intersection tracker, LEADING with no branches.
-        self._pit = _Tracker(Intersection(0, 0, ()), 0, 16, 0, -1)
+        self._pit = Tracker(Intersection(0, 0, ()), 0, 16, 0, -1)
         self._index = 0
         self._map = PointMap(0)
         self._tail: tuple[int, int] = (0, 0)
@@ -516,8 +360,8 @@ class LineTracker:
         The primary index, its point map, tail and head and the primary
         intersection tracker survive, as static variables do on the device.
         """
-        self._line_trackers: list[_Tracker] = []
-        self._code_trackers: list[_Tracker] = []
+        self._line_trackers: list[Tracker] = []
+        self._code_trackers: list[Tracker] = []
         self._line_counter = 0
         self._code_counter = 0
         self._tracking = False
@@ -589,7 +433,7 @@ class LineTracker:
             When the frame is processed, in seconds, non-decreasing; default:
             one camera period (1/61 s) after the previous frame.
         """
-        return self._run(_check_plane(plane, "plane", GREEN_SHAPE), t)
+        return self._run(check_plane(plane, "plane", GREEN_SHAPE), t)
 
     def _clock(self, t: float | None) -> int:
         # The tracker clock u = floor(us / 1024) mod 65536 (§5.1).
@@ -651,21 +495,21 @@ class LineTracker:
     # --- tracking ------------------------------------------------------------------------------
 
     def _track_codes(self, codes: list[F.Code], u: int) -> None:
-        def cost(tr: _Tracker, code: F.Code) -> int:
+        def cost(tr: Tracker, code: F.Code) -> int:
             if tr.obj.code != code.code:
-                return _REJECT
+                return REJECT
             (ax, ay), (bx, by) = tr.obj.center, code.center
             return int((ax - bx) ** 2 + (ay - by) ** 2)
 
-        owner = _assign(self._code_trackers, codes, cost)
-        self._code_trackers = [tr for tr in self._code_trackers if not tr.update(u) & _INVALIDATED]
+        owner = assign(self._code_trackers, codes, cost)
+        self._code_trackers = [tr for tr in self._code_trackers if not tr.update(u) & INVALIDATED]
         leading = self._params.barcode_filtering * 16
         for k, code in enumerate(codes):
             if k not in owner:
-                self._code_trackers.append(_Tracker(code, self._code_counter, leading, u, self.frame))
+                self._code_trackers.append(Tracker(code, self._code_counter, leading, u, self.frame))
                 self._code_counter = (self._code_counter + 1) & 0xFF
 
-    def _priority(self, tr: _Tracker) -> bool:
+    def _priority(self, tr: Tracker) -> bool:
         if self._active and tr.index == self._index:
             return True
         return self._pit.state != TrackerState.INVALID and any(b.index == tr.index for b in self._pit.obj.branches)
@@ -674,44 +518,44 @@ class LineTracker:
         limit = self._params.max_line_compare
         priority = {id(tr): self._priority(tr) for tr in self._line_trackers}
 
-        def cost(tr: _Tracker, line: F.Line) -> int:
+        def cost(tr: Tracker, line: F.Line) -> int:
             (t0, t1), s0, s1 = tr.obj, line.p0, line.p1
             da = min(F.dist2(t0, s0), F.dist2(t0, s1))
             db = min(F.dist2(t1, s0), F.dist2(t1, s1))
             c = da + db
             if c > limit:
-                c = _REJECT
+                c = REJECT
             else:
                 uu = (t1[0] - t0[0], t1[1] - t0[1])
                 vv = (s1[0] - s0[0], s1[1] - s0[1])
                 if F.tan_diff(uu, vv, undirected=True) > _TRACK_ANGLE:
-                    c = _REJECT
+                    c = REJECT
             if not priority[id(tr)]:
                 c = (c << 12) & 0xFFFFFFFF  # D1: a rejection becomes a usable 0xFFFFF000
             return c
 
         objects = [(ln.p0, ln.p1) for ln in lines]
-        owner = _assign(self._line_trackers, lines, cost)
+        owner = assign(self._line_trackers, lines, cost)
         for tr in self._line_trackers:
             if tr.slot is not None:
                 tr.slot = (tr.slot[0], (tr.slot[1].p0, tr.slot[1].p1))
-        self._line_trackers = [tr for tr in self._line_trackers if not tr.update(u) & _INVALIDATED]
+        self._line_trackers = [tr for tr in self._line_trackers if not tr.update(u) & INVALIDATED]
         leading = self._params.line_filtering * 16
         for k, line in enumerate(lines):
             matched = owner.get(k)
             if matched is None:
-                matched = _Tracker(objects[k], self._line_counter, leading, u, self.frame)
+                matched = Tracker(objects[k], self._line_counter, leading, u, self.frame)
                 self._line_counter = (self._line_counter + 1) & 0xFF
                 self._line_trackers.append(matched)
             line.tracker = matched
 
-    def _find(self, index: int) -> _Tracker | None:
+    def _find(self, index: int) -> Tracker | None:
         for tr in self._line_trackers:
             if tr.index == index:
                 return tr
         return None
 
-    def _update_point(self, tr: _Tracker) -> None:
+    def _update_point(self, tr: Tracker) -> None:
         # §5.7; D7: a tracker created this frame has no back-pointer on the device: active is false.
         self._active = tr.present and tr.created != self.frame
         p0, p1 = tr.obj
@@ -806,7 +650,7 @@ class LineTracker:
         ):
             pit.slot = (0, _format(candidate))
         raised = pit.update(u)
-        if raised & _VALIDATED:
+        if raised & VALIDATED:
             self._new_intersection = True
             if not self._delayed:
                 self._turn()
@@ -814,7 +658,7 @@ class LineTracker:
                 self._new_turn = False
         elif self._new_turn and self._delayed and pit.state != TrackerState.INVALID:
             self._turn()
-        if raised & _INVALIDATED:
+        if raised & INVALIDATED:
             self._new_intersection = False
 
     def _turn(self) -> None:
@@ -854,7 +698,7 @@ class LineTracker:
         )
         pending = None
         for tr in self._code_trackers:
-            if tr.events & _VALIDATED and not tr.reported & _VALIDATED:
+            if tr.events & VALIDATED and not tr.reported & VALIDATED:
                 pending = Barcode(tr.obj.center[0] // 8, tr.obj.center[1] // 2, 0, tr.obj.code)
                 break
         vector = None
