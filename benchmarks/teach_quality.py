@@ -43,9 +43,9 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "tests"))
 
 import pyxy  # noqa: E402
+from photo_objects import OBJECTS, judge  # noqa: E402
 from pyxy import sample  # noqa: E402
 from pyxy.teach import teach  # noqa: E402
-from photo_objects import OBJECTS, judge  # noqa: E402
 from scenes import COLOURS, LIGHTINGS, STRESS_LIGHTINGS, build_scene, iou  # noqa: E402
 
 IOU_BAR = 0.85
@@ -153,7 +153,8 @@ def hard_photographs() -> list[dict[str, Any]]:
                     "value": list(result.signature.value), "kept": round(kept, 3),
                     "background": round(background, 4), "narrowed": result.narrowed,
                 }  # fmt: skip
-            row["pass"] = bool(row["negatives"]["kept"] >= KEEP_BAR and row["negatives"]["background"] <= BACKGROUND_BAR)
+            new = row["negatives"]
+            row["pass"] = bool(new["kept"] >= KEEP_BAR and new["background"] <= BACKGROUND_BAR)
             records.append(row)
     return records
 

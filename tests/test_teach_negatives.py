@@ -42,9 +42,11 @@ def test_a_box_keeps_the_object_and_rejects_a_background_of_its_hue(photo_object
     kept, background = judge(result.selected, photo_object)
     assert background < before[1]  # the percentile box alone selects 7 % to 76 % of the background
     if photo_object.name in MISSES_BAR:
-        assert background <= 0.06 and kept >= 0.6
+        assert background <= 0.06
+        assert kept >= 0.6
     else:
-        assert kept >= KEEP_BAR and background <= BACKGROUND_BAR, (kept, background)
+        assert kept >= KEEP_BAR, (kept, background)
+        assert background <= BACKGROUND_BAR, (kept, background)
 
 
 def test_the_issue_case_a_box_around_a_red_saucer_on_wood() -> None:
@@ -53,9 +55,11 @@ def test_the_issue_case_a_box_around_a_red_saucer_on_wood() -> None:
     old = teach(image, roi=saucer.around, discriminate=False)
     assert (old.hue, old.saturation) == ((250, 29), (132, 255))  # PixyMon-like: learns from the box alone
     result = teach(image, roi=saucer.around, report=True)
-    assert result.narrowed and result.negatives == "rest"
+    assert result.narrowed
+    assert result.negatives == "rest"
     assert result.rest_share < 0.02 < 0.5 < teach(image, roi=saucer.around, report=True, discriminate=False).rest_share
-    assert result.largest_block_ratio is not None and 0.8 <= result.largest_block_ratio <= 1.2
+    assert result.largest_block_ratio is not None
+    assert 0.8 <= result.largest_block_ratio <= 1.2
     assert result.summary().startswith(f"selects {result.region_share:.0%} of the region and ")
 
 
@@ -63,7 +67,8 @@ def test_a_box_inside_an_object_does_not_count_the_object_against_itself() -> No
     saucer = next(o for o in OBJECTS if o.name == "saucer")
     result = teach(saucer.rgb(), roi=saucer.inside, report=True)
     assert result.negatives == "outside object"
-    assert result.largest_block_ratio is not None and result.largest_block_ratio > 5  # the saucer, not the box
+    assert result.largest_block_ratio is not None
+    assert result.largest_block_ratio > 5
 
 
 def test_report_figures_agree_with_classify_and_the_pipeline(photo_object: PhotoObject) -> None:
@@ -75,7 +80,9 @@ def test_report_figures_agree_with_classify_and_the_pipeline(photo_object: Photo
     assert np.array_equal(result.selected, selected)
     region = result.region
     x, y, w, h = photo_object.around
-    assert region.sum() == w * h and region[y, x] and region[y + h - 1, x + w - 1]
+    assert region.sum() == w * h
+    assert region[y, x]
+    assert region[y + h - 1, x + w - 1]
     assert result.region_share == pytest.approx(selected[region].mean())
     if result.negatives == "rest":
         assert result.rest_share == pytest.approx(selected[~region].mean())
@@ -88,7 +95,9 @@ def test_a_clean_scene_keeps_the_percentile_box() -> None:
     image = np.full((80, 120, 3), (120, 118, 110), np.uint8)  # a grey desk
     image[20:60, 30:90] = (40, 90, 200)  # a blue card
     result = teach(image, roi=(40, 30, 40, 20), report=True)
-    assert not result.narrowed and result.rest_share == 0.0 and not result.notes
+    assert not result.narrowed
+    assert result.rest_share == 0.0
+    assert not result.notes
     assert result.signature == teach(image, roi=(40, 30, 40, 20), discriminate=False)
 
 
