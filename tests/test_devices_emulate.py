@@ -328,3 +328,40 @@ def test_every_request_gets_a_reply_the_host_libraries_accept(broad_emulator: st
         assert (kind, payload) == (0x03, b"\xfd")  # serial.cpp: no such program, SER_ERROR_INVALID_REQUEST
     finally:
         link.close()
+
+
+def test_emulate_json_writes_json_lines(capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    for protocol in ("pixy2", "pixy1-uart"):
+        argv = ["emulate", "--protocol", protocol, "--source", IMAGE, "--pty", "--frames", "3", "--json", "-q"]
+        assert main(argv) == 0
+        out, err = capsys.readouterr()
+        records = [json.loads(line) for line in out.splitlines()]  # every line is JSON
+        assert records[0]["event"] == "pty"
+        assert records[0]["path"].startswith("/dev/")
+        assert records[-1]["event"] == "done"
+        assert records[-1]["frames"] == 3
+        assert ("frames_served" if protocol == "pixy2" else "frames_sent") in records[-1]
+        assert err == ""
+
+
+@pytest.mark.parametrize("baud", ["12", "0", "19201", "fast"])
+def test_emulate_takes_only_standard_baud_rates(baud: str, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["emulate", "--source", IMAGE, "--pty", "--frames", "1", "--baud", baud]) == 2
+    err = capsys.readouterr().err
+    assert "--baud" in err
+    assert "standard UART baud rate" in err
+    assert "115200" in err
+
+
+def test_emulate_converts_a_prm_on_its_console(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from pyxy.firmware import FirmwareSignature, write_prm
+
+    prm = tmp_path / "taught.prm"
+    write_prm(prm, {1: FirmwareSignature(10351, 12371, 11360, -3883, -2867, -3374, rgb=0xDC5D37)})
+    argv = ["emulate", "--source", IMAGE, "--pty", "--frames", "1", "--signatures", str(prm), "--baud", "115200"]
+    assert main(argv) == 0
+    assert "converted to pyxy's HS signatures" in capsys.readouterr().err
+    assert main([*argv, "--quiet"]) == 0
+    assert "converted" not in capsys.readouterr().err  # the verb's --quiet reaches the note

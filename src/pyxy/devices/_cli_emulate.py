@@ -14,7 +14,10 @@ Data flow::
                      baud rate carries per frame) and the host's commands read back
     --port DEVICE --> SerialLink(DEVICE, --baud)
     --pty         --> os.openpty(); the slave's path is the first line of stdout
-    stderr: a status line every second (frames, requests per second, frames served/dropped)
+                      (with --json a record: {"event": "pty", "path": ...})
+    stderr: a status line every second (frames, requests per second, frames served/dropped);
+    with --json the same figures as JSON lines on stdout ({"event": "status", ...}, every
+    second, and {"event": "done", ...} at the end)
 
 It runs until ``--frames`` frames or Ctrl-C (exit 0 either way).
 """
@@ -26,7 +29,6 @@ import os
 import sys
 import threading
 import time
-import tty
 from typing import Any
 
 import numpy as np
@@ -51,6 +53,12 @@ __all__ = ["emulate_verb"]
 
 PROTOCOLS: dict[str, Wire | None] = {"pixy2": None, "pixy1-uart": "uart", "pixy1-spi": "spi", "pixy1-i2c": "i2c"}
 _STATUS_EVERY_S = 1.0
+#: The baud rates --baud takes: the standard UART rates from 1200 to 4 Mbaud (those POSIX and
+#: Linux termios name, and Windows drivers take). Pixy 1's UART offers 9600..230400 in PixyMon.
+BAUD_RATES = (
+    1200, 2400, 4800, 9600, 19200, 38400, 57600, 115200, 230400, 460800, 500000, 576000, 921600,
+    1000000, 1152000, 1500000, 2000000, 2500000, 3000000, 3500000, 4000000,
+)  # fmt: skip
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -66,6 +74,13 @@ def _positive(text: str) -> int:
     return int(text)
 
 
+def _baud(text: str) -> int:
+    if not text.isdigit() or int(text) not in BAUD_RATES:
+        rates = ", ".join(map(str, BAUD_RATES))
+        raise argparse.ArgumentTypeError(f"expected a standard UART baud rate ({rates}), got {text!r}")
+    return int(text)
+
+
 def _emulate_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--protocol",
@@ -76,11 +91,21 @@ def _emulate_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--source", required=True, metavar="IMAGE|VIDEO|CAMERA_INDEX", help="what the emulated camera sees"
     )
-    parser.add_argument("--signatures", metavar="FILE", help="signature set file (default: the bundled astronaut set)")
+    parser.add_argument(
+        "--signatures",
+        metavar="FILE",
+        help="signature set file: JSON, or a PixyMon .prm (converted to pyxy's HS signatures) "
+        "(default: the bundled astronaut set)",
+    )
     where = parser.add_mutually_exclusive_group(required=True)
     where.add_argument("--port", metavar="DEVICE", help="serial port to serve on (/dev/ttyUSB0, COM3)")
     where.add_argument("--pty", action="store_true", help="make a pseudo-terminal; its path is stdout's first line")
-    parser.add_argument("--baud", type=_positive, default=19200, help="baud rate (default 19200, Pixy's)")
+    parser.add_argument(
+        "--baud",
+        type=_baud,
+        default=19200,
+        help="baud rate, a standard UART rate from 1200 to 4000000 (default 19200, Pixy's)",
+    )
     parser.add_argument(
         "--size", type=_size, metavar="WxH", help="scale frames to this size (default 316x208 Pixy2, 320x200 Pixy 1)"
     )
@@ -130,8 +155,13 @@ def _scaled(frame: np.ndarray, size: tuple[int, int]) -> np.ndarray:
 def _open_link(args: argparse.Namespace, console: Console) -> tuple[Link, Any]:
     if args.pty:
         master, slave = os.openpty()
+        import tty  # POSIX only (termios): imported where it is needed
+
         tty.setraw(slave)  # raw bytes for any program, even one that does not configure the port
-        sys.stdout.write(os.ttyname(slave) + "\n")
+        if console.json:
+            console.record({"event": "pty", "path": os.ttyname(slave)})
+        else:
+            sys.stdout.write(os.ttyname(slave) + "\n")
         sys.stdout.flush()
 
         def close() -> None:
@@ -155,7 +185,8 @@ def _open_link(args: argparse.Namespace, console: Console) -> tuple[Link, Any]:
         "results as a Pixy2 (answering requests: blocks with tracking index and age, version, "
         "resolution, fps, lamp, LED, servos) or a Pixy 1 (streaming frames) would, so host programs "
         "can be tested without the camera. The blocks follow Pixy's block rules (--rules pixy, the default), "
-        "as the camera's firmware reports them. --pty prints the pseudo-terminal's path on stdout's first line."
+        "as the camera's firmware reports them. --pty prints the pseudo-terminal's path on stdout's first line "
+        "(a JSON record with --json, which also writes the status lines as JSON records on stdout)."
     ),
     examples=(
         "pyxy emulate --source scene.png --pty",
@@ -174,7 +205,7 @@ def emulate_verb(args: argparse.Namespace, console: Console) -> int:
     wire = PROTOCOLS[args.protocol]
     fps = PIXY2_FPS if wire is None else PIXY1_FPS
     size = args.size or (PIXY2_FRAME_SIZE if wire is None else PIXY1_FRAME_SIZE)
-    sigs = load_signatures(args.signatures)
+    sigs = load_signatures(args.signatures, console=console)
     frames = _Frames(args.source)
     pipeline = Pipeline(sigs, channels=frames.channels, rules=args.rules)
     link, close = _open_link(args, console)
@@ -233,6 +264,7 @@ def _status(
 ) -> int:
     rate = done / elapsed if elapsed > 0 else 0.0
     text = f"{done} frames ({rate:.1f} fps)"
+    record: dict[str, Any] = {"event": "status" if interval else "done", "frames": done, "fps": round(rate, 2)}
     requests = 0
     if device is not None:
         stats = device.stats
@@ -242,10 +274,26 @@ def _status(
             f", {per_s:.0f} requests/s ({requests} in all), {stats.frames_served} frames served, "
             f"{stats.frames_dropped} dropped, {stats.busy} busy answers"
         )
+        record.update(
+            requests=requests,
+            requests_per_s=round(per_s, 1),
+            frames_served=stats.frames_served,
+            frames_dropped=stats.frames_dropped,
+            busy=stats.busy,
+        )
     elif streamer is not None:
         text += f", {streamer.frames} frames sent, {streamer.blocks_cut} blocks cut by the baud rate"
         text += f", {streamer.commands} commands received"
         if streamer.commands_rejected:
             text += f" ({streamer.commands_rejected} rejected as malformed)"
+        record.update(
+            frames_sent=streamer.frames,
+            blocks_cut=streamer.blocks_cut,
+            commands=streamer.commands,
+            commands_rejected=streamer.commands_rejected,
+        )
+    if console.json:
+        console.record(record)
+        sys.stdout.flush()  # a reader of the pipe sees each record as it comes
     console.info(("" if interval else "done: ") + text)
     return requests
