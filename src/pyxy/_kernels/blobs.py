@@ -202,7 +202,7 @@ def band_capacity(rows, cols, min_run, min_area):
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _levels(r, g, b):  # pragma: no cover - inlined by numba
+def _levels(r, g, b):
     """``(v, d, num)`` of one pixel: max, max - min, and OpenCV's hue numerator (which channel is max)."""
     v = max(r, max(g, b))
     d = _U8(v - min(r, min(g, b)))
@@ -216,7 +216,7 @@ def _levels(r, g, b):  # pragma: no cover - inlined by numba
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _hue_saturation(v, d, num):  # pragma: no cover - inlined by numba
+def _hue_saturation(v, d, num):
     """Exact HSV_FULL ``(h, s)`` from ``_levels`` (see the module docstring)."""
     vi = _I32(v)
     di = _I32(d)
@@ -263,12 +263,12 @@ def _row_box(h_in, s_in, v_in, n, slot, h_lo, h_span, s_lo, s_span, v_lo, v_span
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _in_box(h, s, v, h_lo, h_span, s_lo, s_span, v_lo, v_span):  # pragma: no cover - inlined by numba
+def _in_box(h, s, v, h_lo, h_span, s_lo, s_span, v_lo, v_span):
     return (_U8(h - h_lo) <= h_span) & (_U8(s - s_lo) <= s_span) & (_U8(v - v_lo) <= v_span)
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _box_fields(boxes, k):  # pragma: no cover - inlined by numba
+def _box_fields(boxes, k):
     """Row ``k`` of ``boxes`` as seven scalars: slot, hue_min, hue_span, sat_min, sat_span, val_min, val_span."""
     return boxes[k, 0], boxes[k, 1], boxes[k, 2], boxes[k, 3], boxes[k, 4], boxes[k, 5], boxes[k, 6]
 
@@ -449,19 +449,19 @@ def _absorb(stats, i, j):
 @njit(cache=True, nogil=True, inline="always")
 def _write_blob(out, k, stats, i):
     blob = out[k]
-    blob.sum_x = stats[i, _SUM_X]
-    blob.sum_y = stats[i, _SUM_Y]
-    blob.sum_xx = stats[i, _SUM_XX]
-    blob.sum_yy = stats[i, _SUM_YY]
-    blob.sum_xy = stats[i, _SUM_XY]
-    blob.area = stats[i, _AREA]
-    blob.first = stats[i, _FIRST]
-    blob.left = stats[i, _LEFT]
-    blob.top = stats[i, _TOP]
-    blob.right = stats[i, _RIGHT]
-    blob.bottom = stats[i, _BOTTOM]
-    blob.signature = stats[i, _SIG]
-    blob.angle = 0
+    blob["sum_x"] = stats[i, _SUM_X]
+    blob["sum_y"] = stats[i, _SUM_Y]
+    blob["sum_xx"] = stats[i, _SUM_XX]
+    blob["sum_yy"] = stats[i, _SUM_YY]
+    blob["sum_xy"] = stats[i, _SUM_XY]
+    blob["area"] = stats[i, _AREA]
+    blob["first"] = stats[i, _FIRST]
+    blob["left"] = stats[i, _LEFT]
+    blob["top"] = stats[i, _TOP]
+    blob["right"] = stats[i, _RIGHT]
+    blob["bottom"] = stats[i, _BOTTOM]
+    blob["signature"] = stats[i, _SIG]
+    blob["angle"] = 0
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -469,17 +469,17 @@ def absorb_blob(dst, i, src, j):
     """Fold blob record ``src[j]`` into ``dst[i]``: areas and sums add, boxes union."""
     a = dst[i]
     b = src[j]
-    a.area += b.area
-    a.left = min(a.left, b.left)
-    a.top = min(a.top, b.top)
-    a.right = max(a.right, b.right)
-    a.bottom = max(a.bottom, b.bottom)
-    a.sum_x += b.sum_x
-    a.sum_y += b.sum_y
-    a.sum_xx += b.sum_xx
-    a.sum_yy += b.sum_yy
-    a.sum_xy += b.sum_xy
-    a.first = min(a.first, b.first)
+    a["area"] += b["area"]
+    a["left"] = min(a["left"], b["left"])
+    a["top"] = min(a["top"], b["top"])
+    a["right"] = max(a["right"], b["right"])
+    a["bottom"] = max(a["bottom"], b["bottom"])
+    a["sum_x"] += b["sum_x"]
+    a["sum_y"] += b["sum_y"]
+    a["sum_xx"] += b["sum_xx"]
+    a["sum_yy"] += b["sum_yy"]
+    a["sum_xy"] += b["sum_xy"]
+    a["first"] = min(a["first"], b["first"])
 
 
 @njit(cache=True, nogil=True)
@@ -776,7 +776,7 @@ def find_blobs_banded(frame, boxes, bgr, min_run, min_area, x0, x1, y0, y1, n_ba
             absorb_blob(outs[rb], root - offset[rb], outs[b], i)
     for b in range(n_bands):
         for i in range(counts[b]):
-            if borders[b, i] and _find(parent, offset[b] + i) == offset[b] + i and outs[b, i].area >= min_area:
+            if borders[b, i] and _find(parent, offset[b] + i) == offset[b] + i and outs[b, i]["area"] >= min_area:
                 if n_out < capacity:
                     out[n_out] = outs[b, i]
                 n_out += 1

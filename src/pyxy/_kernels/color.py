@@ -18,7 +18,7 @@ from numba import njit
 
 
 @njit(cache=True, nogil=True)
-def hsv_full_pixel(c0, c1, c2, bgr, sdiv, hdiv):  # pragma: no cover - inlined by numba
+def hsv_full_pixel(c0, c1, c2, bgr, sdiv, hdiv):
     """Exact OpenCV 8-bit ``HSV_FULL`` of one pixel given in memory order."""
     if bgr:
         r = np.int32(c2)

@@ -27,15 +27,15 @@ def _before(raw, a, b):
     """Whether blob ``a`` is reported before blob ``b``."""
     p = raw[a]
     q = raw[b]
-    if p.area != q.area:
-        return p.area > q.area
-    if p.signature != q.signature:
-        return p.signature < q.signature
-    if p.top != q.top:
-        return p.top < q.top
-    if p.left != q.left:
-        return p.left < q.left
-    return p.first < q.first
+    if p["area"] != q["area"]:
+        return p["area"] > q["area"]
+    if p["signature"] != q["signature"]:
+        return p["signature"] < q["signature"]
+    if p["top"] != q["top"]:
+        return p["top"] < q["top"]
+    if p["left"] != q["left"]:
+        return p["left"] < q["left"]
+    return p["first"] < q["first"]
 
 
 @njit(cache=True, nogil=True)
@@ -109,53 +109,53 @@ def select_blocks(raw, n, max_blocks, max_per_signature, orientation, out):
     top_code = 0
     if max_per_signature >= 0:
         for i in range(n):
-            top_code = max(top_code, int(raw[i].signature))
+            top_code = max(top_code, int(raw[i]["signature"]))
     counts = np.zeros(top_code + 1, np.int64)
     k = 0
     for i in range(n):
         if k >= limit:
             break
         blob = raw[order[i]]
-        sig = np.int64(blob.signature)
+        sig = np.int64(blob["signature"])
         if max_per_signature >= 0:
             if counts[sig] >= max_per_signature:
                 continue
             counts[sig] += 1
-        left = np.int64(blob.left)
-        top = np.int64(blob.top)
-        width = np.int64(blob.right) - left + 1
-        height = np.int64(blob.bottom) - top + 1
-        area = np.int64(blob.area)
+        left = np.int64(blob["left"])
+        top = np.int64(blob["top"])
+        width = np.int64(blob["right"]) - left + 1
+        height = np.int64(blob["bottom"]) - top + 1
+        area = np.int64(blob["area"])
         block = out[k]
-        block.signature = sig
-        block.x = left + width // 2
-        block.y = top + height // 2
-        block.width = width
-        block.height = height
-        cx = blob.sum_x / area
-        cy = blob.sum_y / area
-        mu20 = max(blob.sum_xx / area - cx * cx, 0.0)
-        mu02 = max(blob.sum_yy / area - cy * cy, 0.0)
-        mu11 = blob.sum_xy / area - cx * cy
+        block["signature"] = sig
+        block["x"] = left + width // 2
+        block["y"] = top + height // 2
+        block["width"] = width
+        block["height"] = height
+        cx = blob["sum_x"] / area
+        cy = blob["sum_y"] / area
+        mu20 = max(blob["sum_xx"] / area - cx * cx, 0.0)
+        mu02 = max(blob["sum_yy"] / area - cy * cy, 0.0)
+        mu11 = blob["sum_xy"] / area - cx * cy
         half_diff = (mu20 - mu02) / 2
         spread = np.sqrt(half_diff * half_diff + mu11 * mu11)
         mean = (mu20 + mu02) / 2
         major = 4.0 * np.sqrt(mean + spread)
         minor = 4.0 * np.sqrt(max(mean - spread, 0.0))
-        block.angle = blob.angle
+        block["angle"] = blob["angle"]
         if orientation and sig <= MAX_PLAIN_SIGNATURE:
             # Image y points down, so the counter-clockwise angle is the negated one.
             degrees = -np.degrees(0.5 * np.arctan2(2.0 * mu11, mu20 - mu02))
             angle = np.int64(np.floor(degrees + 0.5))
-            block.angle = 90 if angle == -90 else angle
-        block.area = area
-        block.cx = cx
-        block.cy = cy
-        block.index = -1
-        block.age = -1
-        block.major = major
-        block.minor = minor
-        block.density = area / (width * height)
-        block.elongation = 1.0 - minor / major if major > 0 else 0.0
+            block["angle"] = 90 if angle == -90 else angle
+        block["area"] = area
+        block["cx"] = cx
+        block["cy"] = cy
+        block["index"] = -1
+        block["age"] = -1
+        block["major"] = major
+        block["minor"] = minor
+        block["density"] = area / (width * height)
+        block["elongation"] = 1.0 - minor / major if major > 0 else 0.0
         k += 1
     return k

@@ -78,7 +78,7 @@ OVERRUN = 0xFFFE
 
 
 @njit(cache=True, nogil=True)
-def exact_check_table(boxes):  # pragma: no cover - compiled by numba
+def exact_check_table(boxes):
     """Coefficients that test ``lo < trunc(a / y) < hi`` for y > 0 with multiplications only.
 
     ``lo < trunc(a / y)`` holds exactly when ``a > lo*y + (y - 1)`` for lo >= 0,
@@ -102,7 +102,7 @@ def exact_check_table(boxes):  # pragma: no cover - compiled by numba
 
 
 @njit(cache=True, nogil=True)
-def _passes(m_u, m_v, m_y, miny, lo_u, au, hi_u, bu, lo_v, av, hi_v, bv):  # pragma: no cover - compiled by numba
+def _passes(m_u, m_v, m_y, miny, lo_u, au, hi_u, bu, lo_v, av, hi_v, bv):
     # The exact check of one Qval against its signature's runtime box (one
     # row of exact_check_table): u = (m_u << 15) / y and v likewise, C
     # division, strictly inside; y (0 made 1) at least m_miny. 0 or 1.
@@ -120,7 +120,7 @@ def _passes(m_u, m_v, m_y, miny, lo_u, au, hi_u, bu, lo_v, av, hi_v, bv):  # pra
 
 
 @njit(cache=True, nogil=True)
-def _segment_step(passes, marker, c, sig, prev_col, prev_sig, run_sig, run_first, run_last):  # pragma: no cover
+def _segment_step(passes, marker, c, sig, prev_col, prev_sig, run_sig, run_first, run_last):
     # runlengthAnalysis for one Qval (passes 0/1) or line marker (marker 1), branch-free:
     # flags are 0/1 integers and choices are mask selects, x ^ ((x ^ y) & -flag).
     # Returns (close_run, single, prev_col, prev_sig, run_sig, run_first, run_last):
@@ -145,7 +145,7 @@ def _segment_step(passes, marker, c, sig, prev_col, prev_sig, run_sig, run_first
 
 
 @njit(cache=True, nogil=True)
-def run_segments(q, table, miny, segs):  # pragma: no cover - compiled by numba
+def run_segments(q, table, miny, segs):
     """runlengthAnalysis: the segments a validated Qval stream hands to the assemblers.
 
     Parameters
@@ -203,7 +203,7 @@ def run_segments(q, table, miny, segs):  # pragma: no cover - compiled by numba
         segs[n, 3] = c + 1
         n += single
         row += marker
-    return n, FRAME_END  # pragma: no cover - validated streams always end with a marker
+    return n, FRAME_END  # a stream without an end marker (the Python layer refuses those)
 
 
 # --------------------------------------------------------------------------- the M0 core
@@ -214,7 +214,7 @@ _EMIT = 0x8000  # flag of a transition that emits a Qval
 
 
 @njit(cache=True, nogil=True)
-def frame_scan(words, lut, out, table, miny, segs, with_segments):  # pragma: no cover - compiled by numba
+def frame_scan(words, lut, out, table, miny, segs, with_segments):
     """The M0 core on one frame, and with ``with_segments`` the M4's segments as well.
 
     Parameters

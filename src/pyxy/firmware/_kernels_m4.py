@@ -199,7 +199,7 @@ _DONE = 4
 
 
 @njit(cache=True, nogil=True)
-def assemble(segs, n_segs, work):  # pragma: no cover - compiled by numba
+def assemble(segs, n_segs, work):
     """CBlobAssembler: feed segments to the seven assemblers and end the frame.
 
     Parameters
@@ -351,7 +351,7 @@ def assemble(segs, n_segs, work):  # pragma: no cover - compiled by numba
 
 
 @njit(cache=True, nogil=True)
-def sort_finished(head, work, scratch):  # pragma: no cover - compiled by numba
+def sort_finished(head, work, scratch):
     """SortFinished on the list at blob ``head``: returns (offset, n) of the sorted blob indices in ``work``.
 
     The list is split in two halves (the first floor(n/2) long), then runs
@@ -427,7 +427,7 @@ def sort_finished(head, work, scratch):  # pragma: no cover - compiled by numba
 
 
 @njit(cache=True, nogil=True)
-def _mark_near(work, boxes, column, near, j0, j1, left, right, top, bottom):  # pragma: no cover - compiled by numba
+def _mark_near(work, boxes, column, near, j0, j1, left, right, top, bottom):
     # work[near + j] = whether valid blob j of the box table at ``boxes``
     # (fields B_MODEL..B_BOTTOM, ``column`` words apart) meets the box
     # (left, right, top, bottom), for j0 <= j < j1; returns how many do.
@@ -447,7 +447,7 @@ def _mark_near(work, boxes, column, near, j0, j1, left, right, top, bottom):  # 
 
 
 @njit(cache=True, nogil=True)
-def _combine2(work, column, first, count, merge_x, merge_y):  # pragma: no cover - compiled by numba
+def _combine2(work, column, first, count, merge_x, merge_y):
     # Each later blob j close to one side of blob i extends that one side of
     # i and is dropped (B_PARENT says into which i). i's own box is read once
     # per i (stale afterwards). Any of the four cases needs the boxes to meet
@@ -500,7 +500,7 @@ def _combine2(work, column, first, count, merge_x, merge_y):  # pragma: no cover
 
 
 @njit(cache=True, nogil=True)
-def _combine(work, column, count):  # pragma: no cover - compiled by numba
+def _combine(work, column, count):
     # A box inside another one is dropped (of two equal boxes, the later one).
     # Either containment needs the boxes to meet: _mark_near finds those j first.
     invalid = 0
@@ -536,7 +536,7 @@ def _combine(work, column, count):  # pragma: no cover - compiled by numba
 
 
 @njit(cache=True, nogil=True)
-def block_rules(work, column, pool):  # pragma: no cover - compiled by numba
+def block_rules(work, column, pool):
     """Blobify's steps 1-3, Pixy's block rules: collect, combine2 (repeated), combine.
 
     The one implementation of the rules: the firmware's blob stage and the
@@ -623,13 +623,13 @@ def block_rules(work, column, pool):  # pragma: no cover - compiled by numba
 
 
 @njit(cache=True, nogil=True)
-def _spans_meet(lo0, hi0, lo1, hi1):  # pragma: no cover - compiled by numba
+def _spans_meet(lo0, hi0, lo1, hi1):
     # The firmware's overlap test of two inclusive spans (also true when one contains the other).
     return (lo0 <= lo1 and lo1 <= hi0) or (lo0 <= hi1 and (hi1 <= hi0 or lo1 <= lo0))
 
 
 @njit(cache=True, nogil=True)
-def _gap(left0, right0, top0, bottom0, left1, right1, top1, bottom1):  # pragma: no cover - compiled by numba
+def _gap(left0, right0, top0, bottom0, left1, right1, top1, bottom1):
     # Edge distance along the axis where the boxes meet in the other axis; 0x7fff if they do not.
     rows = _spans_meet(top0, bottom0, top1, bottom1)
     cols = _spans_meet(left0, right0, left1, right1)
@@ -645,7 +645,7 @@ def _gap(left0, right0, top0, bottom0, left1, right1, top1, bottom1):  # pragma:
 
 
 @njit(cache=True, nogil=True)
-def _close(ma, la, ra, ta, ba, mb, lb, rb, tb, bb, cc_a, cc_b):  # pragma: no cover - compiled by numba
+def _close(ma, la, ra, ta, ba, mb, lb, rb, tb, bb, cc_a, cc_b):
     # closeby: two valid blobs with different models, both of colour-code
     # signatures (cc_a, cc_b), at most MAX_CODED_DIST apart.
     if ma == 0 or mb == 0 or ma == mb or not cc_a or not cc_b:
@@ -654,15 +654,15 @@ def _close(ma, la, ra, ta, ba, mb, lb, rb, tb, bb, cc_a, cc_b):  # pragma: no co
 
 
 @njit(cache=True, nogil=True)
-def _angle(acx, acy, bcx, bcy):  # pragma: no cover - compiled by numba
+def _angle(acx, acy, bcx, bcy):
     # Degrees from centre a to centre b, counter-clockwise with y up, in float32, truncated.
     radians = np.arctan2(np.float32(acy - bcy), np.float32(bcx - acx))
     degrees = np.float32(np.float32(radians * np.float32(180.0)) / np.float32(3.1415))
-    return int(degrees)
+    return np.int64(degrees)  # stored into a uint16 word: a numpy integer wraps there, as in numba
 
 
 @njit(cache=True, nogil=True)
-def _colour_codes(work, count, out):  # pragma: no cover - compiled by numba
+def _colour_codes(work, count, out):
     """processCC over the ``count`` blobs; colour-code rows go to ``out[OUT_CODES:]``; returns how many.
 
     Only blobs of colour-code signatures can be close, get tags or join a
@@ -902,7 +902,7 @@ def _colour_codes(work, count, out):  # pragma: no cover - compiled by numba
 
 
 @njit(cache=True, nogil=True)
-def _finish(work, out):  # pragma: no cover - compiled by numba
+def _finish(work, out):
     # Blobify after the sort: the block rules, colour codes, compress
     # (when something was dropped or colour codes ran: keep order).
     n, invalid = block_rules(work, BLOB_COLUMN, POOL)
@@ -929,7 +929,7 @@ def _finish(work, out):  # pragma: no cover - compiled by numba
 
 
 @njit(cache=True, nogil=True)
-def blob_stage(segs, n_segs, work, out):  # pragma: no cover - compiled by numba
+def blob_stage(segs, n_segs, work, out):
     """Run the M4 blob stage on a frame's segments (``_kernels_m0.run_segments`` or ``frame_scan``).
 
     Parameters
@@ -961,7 +961,7 @@ def blob_stage(segs, n_segs, work, out):  # pragma: no cover - compiled by numba
 
 
 @njit(cache=True, nogil=True)
-def assembled_stage(rows, n_rows, work, out):  # pragma: no cover - compiled by numba
+def assembled_stage(rows, n_rows, work, out):
     """The M4 blob stage from blobs already assembled and sorted (``assembled_blobs``'s rows).
 
     Parameters
@@ -1002,19 +1002,19 @@ def assembled_stage(rows, n_rows, work, out):  # pragma: no cover - compiled by 
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _hs_before(raw, a, b):  # pragma: no cover - compiled by numba
+def _hs_before(raw, a, b):
     # Whether record a is visited before record b: signature, then area descending, then raster position.
     p = raw[a]
     q = raw[b]
-    if p.signature != q.signature:
-        return p.signature < q.signature
-    if p.area != q.area:
-        return p.area > q.area
-    return p.first < q.first
+    if p["signature"] != q["signature"]:
+        return p["signature"] < q["signature"]
+    if p["area"] != q["area"]:
+        return p["area"] > q["area"]
+    return p["first"] < q["first"]
 
 
 @njit(cache=True, nogil=True)
-def _hs_sort(raw, n, work, order, spare):  # pragma: no cover - compiled by numba
+def _hs_sort(raw, n, work, order, spare):
     # work[order : order + n] = 0..n-1 sorted by _hs_before: insertion sort of
     # runs of 16, then bottom-up merges through work[spare : spare + n].
     for i in range(n):
@@ -1050,7 +1050,7 @@ def _hs_sort(raw, n, work, order, spare):  # pragma: no cover - compiled by numb
 
 
 @njit(cache=True, nogil=True)
-def hs_block_rules(raw, params):  # pragma: no cover - compiled by numba
+def hs_block_rules(raw, params):
     """Pixy's block rules (:func:`block_rules`) on the HS pipeline's blob records.
 
     Parameters
@@ -1079,9 +1079,9 @@ def hs_block_rules(raw, params):  # pragma: no cover - compiled by numba
     out = np.empty_like(raw)
     for i in range(n_raw):
         r = raw[i]
-        if r.signature < 1 or r.signature > 7:
+        if r["signature"] < 1 or r["signature"] > 7:
             return out[:0], -1
-        if r.left > r.right or r.top > r.bottom:
+        if r["left"] > r["right"] or r["top"] > r["bottom"]:
             return out[:0], -2
     if n_raw == 0:
         return out, 0
@@ -1097,18 +1097,18 @@ def hs_block_rules(raw, params):  # pragma: no cover - compiled by numba
     for i in range(n_raw):
         p = pool + (i << SHIFT)
         r = raw[i]
-        work[_u(p + LEFT)] = r.left
-        work[_u(p + RIGHT)] = r.right
-        work[_u(p + TOP)] = r.top
-        work[_u(p + LB_ROW)] = r.bottom
-        work[_u(p + AREA)] = r.area
+        work[_u(p + LEFT)] = r["left"]
+        work[_u(p + RIGHT)] = r["right"]
+        work[_u(p + TOP)] = r["top"]
+        work[_u(p + LB_ROW)] = r["bottom"]
+        work[_u(p + AREA)] = r["area"]
     scratch = pool + (n_raw << SHIFT)
     order = _hs_sort(raw, n_raw, work, scratch, scratch + n_raw)
     for s in range(7):
         work[_u(LENGTH + s)] = 0
         work[_u(ORDER + s)] = order
     for i in range(n_raw):
-        s = raw[work[_u(order + i)]].signature - 1
+        s = raw[work[_u(order + i)]]["signature"] - 1
         if work[_u(LENGTH + s)] == 0:
             work[_u(ORDER + s)] = order + i
         work[_u(LENGTH + s)] += 1
@@ -1127,10 +1127,10 @@ def hs_block_rules(raw, params):  # pragma: no cover - compiled by numba
             continue
         out[kept] = raw[work[_u(sources + i)]]
         o = out[kept]
-        o.left = work[_u(lefts + i)]
-        o.right = work[_u(rights + i)]
-        o.top = work[_u(tops + i)]
-        o.bottom = work[_u(bottoms + i)]
+        o["left"] = work[_u(lefts + i)]
+        o["right"] = work[_u(rights + i)]
+        o["top"] = work[_u(tops + i)]
+        o["bottom"] = work[_u(bottoms + i)]
         work[_u(slots + i)] = kept
         kept += 1
     for j in range(n):
@@ -1143,11 +1143,11 @@ def hs_block_rules(raw, params):  # pragma: no cover - compiled by numba
             continue  # the blob it joined was deleted by combine
         o = out[work[_u(slots + root)]]
         r = raw[work[_u(sources + j)]]
-        o.area += r.area
-        o.sum_x += r.sum_x
-        o.sum_y += r.sum_y
-        o.sum_xx += r.sum_xx
-        o.sum_yy += r.sum_yy
-        o.sum_xy += r.sum_xy
-        o.first = min(o.first, r.first)
+        o["area"] += r["area"]
+        o["sum_x"] += r["sum_x"]
+        o["sum_y"] += r["sum_y"]
+        o["sum_xx"] += r["sum_xx"]
+        o["sum_yy"] += r["sum_yy"]
+        o["sum_xy"] += r["sum_xy"]
+        o["first"] = min(o["first"], r["first"])
     return out[:kept], 0
