@@ -55,7 +55,9 @@ three times in a row got ~35% faster as the branch predictor learnt it).
 
 - One int32 ``work`` array holds the parameters, the assembler state, the
   blob buffer, the colour-code scratch, the pool and the sort's scratch, at
-  fixed offsets, and one uint16 ``out`` array the results: four arguments
+  fixed offsets named in one table (``WORK``, a :class:`Layout` that lays
+  the regions end to end: a new field is one line), and one uint16 ``out``
+  array the results: four arguments
   instead of twelve, no allocation per call (the old sort allocated five
   arrays per signature), and the caller turns ``out`` into read-only rows
   with one ``frombuffer(tobytes())`` (0.3 us; ``copy().view()`` took 0.7).
@@ -104,21 +106,70 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+
+class Layout:
+    """Regions of an int array, laid end to end in the order they are declared.
+
+    ``at = layout.region(name, words)`` gives the region's first index and
+    the next region starts where it ends, so adding a field is one line and
+    nothing is laid by hand. The kernels see only the resulting integers
+    (module constants, which numba compiles in); ``regions`` keeps the table,
+    and ``tests/test_firmware_layout.py`` checks that no two regions overlap
+    and that each layout fits the room its container gives it.
+    """
+
+    def __init__(self, name: str, start: int = 0) -> None:
+        self.name = name
+        self.start = start
+        self.end = start
+        self.regions: dict[str, tuple[int, int]] = {}  # name -> (first index, words)
+
+    def region(self, name: str, words: int) -> int:
+        """Append a region of ``words`` words; returns its first index."""
+        at = self.end
+        self.regions[name] = (at, words)
+        self.end = at + words
+        return at
+
+    @property
+    def size(self) -> int:
+        return self.end - self.start
+
+
+MAX_BLOBS = 100  # size of the firmware's blob buffer, in BlobA entries
+BLOB_COLUMN = 128  # the firmware's column length (MAX_BLOBS, rounded up)
+MAX_CLUMP = 10  # MAX_COLOR_CODE_MODELS * 2: members gathered per colour code
+
 # Fields of a blob's row in the pool: STRIDE int32 words per blob, the ones
 # the segment loop reads first at the front.
-NEXT = 0  # next blob in its list (active or finished), or NIL
-LB_START = 1  # lastBottom: the span of the previous row the next segments connect to
-LB_END = 2
-LB_ROW = 3
-NB_ROW = 4  # nextBottom: the span of the current row, under construction
-NB_START = 5
-NB_END = 6
-LEFT = 7  # bounding box, inclusive
-RIGHT = 8
-TOP = 9
-AREA = 10  # pixel count: the sum of its segments' lengths
-SHIFT = 4
+BLOB_ROW = Layout("blob row")
+NEXT = BLOB_ROW.region("NEXT", 1)  # next blob in its list (active or finished), or NIL
+LB_START = BLOB_ROW.region("LB_START", 1)  # lastBottom: the span of the previous row the next segments connect to
+LB_END = BLOB_ROW.region("LB_END", 1)
+LB_ROW = BLOB_ROW.region("LB_ROW", 1)
+NB_ROW = BLOB_ROW.region("NB_ROW", 1)  # nextBottom: the span of the current row, under construction
+NB_START = BLOB_ROW.region("NB_START", 1)
+NB_END = BLOB_ROW.region("NB_END", 1)
+LEFT = BLOB_ROW.region("LEFT", 1)  # bounding box, inclusive
+RIGHT = BLOB_ROW.region("RIGHT", 1)
+TOP = BLOB_ROW.region("TOP", 1)
+AREA = BLOB_ROW.region("AREA", 1)  # pixel count: the sum of its segments' lengths
+SHIFT = 4  # a blob's row is ``pool + (blob << SHIFT)``: room for BLOB_ROW, a power of two
 STRIDE = 1 << SHIFT
+
+# Fields of the box table (the blob buffer), stored by field: field f of slot
+# i is at ``BLOBS + f * column + i``.
+BOX_TABLE = Layout("box table")  # in columns
+B_MODEL = BOX_TABLE.region("B_MODEL", 1)
+B_LEFT = BOX_TABLE.region("B_LEFT", 1)
+B_RIGHT = BOX_TABLE.region("B_RIGHT", 1)
+B_TOP = BOX_TABLE.region("B_TOP", 1)
+B_BOTTOM = BOX_TABLE.region("B_BOTTOM", 1)
+B_NEAR = BOX_TABLE.region("B_NEAR", 1)  # _mark_near's flags
+B_SOURCE = BOX_TABLE.region("B_SOURCE", 1)  # the pool row the slot was collected from
+B_PARENT = BOX_TABLE.region("B_PARENT", 1)  # the slot combine2 merged this one into, or NIL
+BOX_FIELDS = BOX_TABLE.size
+BOX_COLUMNS = B_BOTTOM + 1  # the columns _mark_near reads (B_MODEL..B_BOTTOM)
 
 # Indices into ``work`` are cast to unsigned: numba makes every signed index
 # wrap around (a negative one counts from the end), a compare and select on
@@ -128,51 +179,64 @@ _u = np.uint64
 NIL = -1
 INVALID_ROW = 0x1FF  # SSegment::invalid_row (a 9-bit row field)
 
-# The ``work`` array (int32 for the firmware, int64 for hs_block_rules), at fixed offsets:
-CFG = 0  # parameters, set once by the caller
-CFG_MODE = CFG + 0  # color code mode
-CFG_MAX_BLOBS = CFG + 1  # effective max blocks (<= 100)
-CFG_MAX_PER_MODEL = CFG + 2  # max blocks per signature
-CFG_MIN_AREA = CFG + 3  # min block area as the firmware's (int) cast
-CFG_MERGE_X = CFG + 4  # combine2's largest gap across columns (MAX_MERGE_DIST)
-CFG_MERGE_Y = CFG + 5  # ... across rows (MAX_MERGE_DIST)
-CFG_MIN_SPAN = CFG + 6  # a blob is collected only if bottom - top >= this (2: "bottom-top<=1" is dropped)
-CFG_CC = CFG + 8  # 8 flags: CC_SIGNATURE(s) for s = 0..7 (index 0 is "CC_ONLY mode")
-CFG_SIZE = 16
-CURRENT = 16  # assembler state, one word per signature: currentBlob
-PREVIOUS = 24  # previousBlobPtr: the blob whose next field points at currentBlob
-ROW = 32  # currentRow
-FINISHED = 40  # head of the finished list (blobs are pushed on its front)
-ACTIVE = 48  # head of the active list
-ORDER = 56  # per signature: where in work its blob indices (pool rows), largest area first, start
-LENGTH = 64  # ... and how many there are
-BLOBS = 72  # the blob buffer (the box table): one column of ``column`` words per field (B_*)
-B_MODEL = 0
-B_LEFT = 1
-B_RIGHT = 2
-B_TOP = 3
-B_BOTTOM = 4
-B_NEAR = 5  # _mark_near's flags
-B_SOURCE = 6  # the pool row the slot was collected from
-B_PARENT = 7  # the slot combine2 merged this one into, or NIL
-BOX_FIELDS = 8
-MAX_BLOBS = 100  # size of the firmware's blob buffer, in BlobA entries
-BLOB_COLUMN = 128  # the firmware's column length (MAX_BLOBS, rounded up)
+# The ``work`` array (int32 for the firmware, int64 for hs_block_rules). The
+# box table's regions have BLOB_COLUMN words a column here; hs_block_rules
+# lays out the same regions up to BLOBS, then its own column length.
+WORK = Layout("work")
+CFG_SIZE = 16  # the parameters (the caller's params array for hs_block_rules has this length)
+CFG = WORK.region("CFG", CFG_SIZE)  # parameters, set once by the caller
+CURRENT = WORK.region("CURRENT", 8)  # assembler state, one word per signature: currentBlob
+PREVIOUS = WORK.region("PREVIOUS", 8)  # previousBlobPtr: the blob whose next field points at currentBlob
+ROW = WORK.region("ROW", 8)  # currentRow
+FINISHED = WORK.region("FINISHED", 8)  # head of the finished list (blobs are pushed on its front)
+ACTIVE = WORK.region("ACTIVE", 8)  # head of the active list
+ORDER = WORK.region("ORDER", 8)  # per signature: where in work its blob indices (pool rows), largest area first, start
+LENGTH = WORK.region("LENGTH", 8)  # ... and how many there are
+BLOBS = WORK.region("BLOBS", BOX_FIELDS * BLOB_COLUMN)  # the blob buffer (the box table)
+CLUMP = WORK.region("CLUMP", 64)  # processCC scratch (CLUMP_FIELDS)
+CANDIDATES = WORK.region("CANDIDATES", BLOB_COLUMN)  # blobs of colour-code signatures, in order
+CAND_BOXES = WORK.region("CAND_BOXES", BOX_COLUMNS * BLOB_COLUMN)  # their boxes, like BLOBS (the model column unused)
+POOL = WORK.end  # blob rows, one per new blob, then the sort's scratch (work_size)
 NEAR = BLOBS + B_NEAR * BLOB_COLUMN
-CLUMP = BLOBS + BOX_FIELDS * BLOB_COLUMN  # processCC scratch: members, kept, area, dist (16 words each)
-CANDIDATES = CLUMP + 64  # blobs of colour-code signatures, in order
-CAND_BOXES = CANDIDATES + BLOB_COLUMN  # their boxes, like BLOBS (the model column unused)
-POOL = CAND_BOXES + 5 * BLOB_COLUMN  # blob rows, one per new blob
+
+# The parameters, inside CFG.
+CFG_FIELDS = Layout("CFG", CFG)
+CFG_MODE = CFG_FIELDS.region("CFG_MODE", 1)  # color code mode
+CFG_MAX_BLOBS = CFG_FIELDS.region("CFG_MAX_BLOBS", 1)  # effective max blocks (<= 100)
+CFG_MAX_PER_MODEL = CFG_FIELDS.region("CFG_MAX_PER_MODEL", 1)  # max blocks per signature
+CFG_MIN_AREA = CFG_FIELDS.region("CFG_MIN_AREA", 1)  # min block area as the firmware's (int) cast
+CFG_MERGE_X = CFG_FIELDS.region("CFG_MERGE_X", 1)  # combine2's largest gap across columns (MAX_MERGE_DIST)
+CFG_MERGE_Y = CFG_FIELDS.region("CFG_MERGE_Y", 1)  # ... across rows (MAX_MERGE_DIST)
+CFG_MIN_SPAN = CFG_FIELDS.region("CFG_MIN_SPAN", 1)  # a blob is collected if bottom - top >= this (2: 1-2 rows go)
+CFG_CC = CFG_FIELDS.region("CFG_CC", 8)  # 8 flags: CC_SIGNATURE(s) for s = 0..7 (index 0 is "CC_ONLY mode")
+
+# processCC's scratch, inside CLUMP: one clump's members, those kept, their areas and distances.
+CLUMP_FIELDS = Layout("CLUMP", CLUMP)
+CLUMP_MEMBERS = CLUMP_FIELDS.region("CLUMP_MEMBERS", 16)
+CLUMP_KEPT = CLUMP_FIELDS.region("CLUMP_KEPT", 16)
+CLUMP_AREA = CLUMP_FIELDS.region("CLUMP_AREA", 16)
+CLUMP_DIST = CLUMP_FIELDS.region("CLUMP_DIST", 16)
 
 # The ``out`` array (uint16): normal rows (BlobA, 5 words), then colour-code rows (BlobB, 6 words).
-OUT_CODES = 5 * MAX_BLOBS
-OUT_SIZE = OUT_CODES + 6 * MAX_BLOBS
+OUT = Layout("out")
+OUT_NORMAL = OUT.region("OUT_NORMAL", 5 * MAX_BLOBS)
+OUT_CODES = OUT.region("OUT_CODES", 6 * MAX_BLOBS)
+OUT_SIZE = OUT.end
+
+#: Every layout of this module, for the tests: (layout, the room it must fit in).
+LAYOUTS = (
+    (WORK, WORK.size),
+    (CFG_FIELDS, CFG_SIZE),
+    (CLUMP_FIELDS, WORK.regions["CLUMP"][1]),
+    (BLOB_ROW, STRIDE),
+    (BOX_TABLE, BOX_FIELDS),
+    (OUT, OUT_SIZE),
+)
 
 MIN_COLOR_CODE_AREA = 10
 MAX_MERGE_DIST = 7
 MIN_SPAN = 2  # blobify skips a blob with bottom - top <= 1 (1 or 2 rows)
 MAX_CODED_DIST = 8
-MAX_CLUMP = 10  # MAX_COLOR_CODE_MODELS * 2: members gathered per colour code
 MAX_CODE_DIGITS = 5  # MAX_COLOR_CODE_MODELS
 CC_BUFFER_END = 988  # byte offset of the last BlobB slot in the 1000-byte blob buffer
 MIXED = 3
@@ -183,8 +247,11 @@ def work_size(n_segs: int) -> int:
     return POOL + n_segs * (STRIDE + 4)
 
 
-def hs_work_size(n_blobs: int) -> int:
-    """Words of ``work`` (int64) :func:`hs_block_rules` needs for ``n_blobs`` blob records."""
+@njit(cache=True, nogil=True)
+def hs_work_size(n_blobs):
+    """Words of ``work`` (int64) :func:`hs_block_rules` needs for ``n_blobs`` blob records: the
+    regions up to BLOBS, the box table with ``n_blobs`` words a column, a pool row per record and
+    two words per record for the sort."""
     return BLOBS + BOX_FIELDS * n_blobs + n_blobs * (STRIDE + 2)
 
 
@@ -752,10 +819,10 @@ def _colour_codes(work, count, out):
     # Pass 3: each clump becomes at most one colour-code block, while the
     # blob buffer has room for it after the normal blobs.
     n_codes = 0
-    members = CLUMP
-    kept = CLUMP + 16
-    area = CLUMP + 32
-    dist = CLUMP + 48
+    members = CLUMP_MEMBERS
+    kept = CLUMP_KEPT
+    area = CLUMP_AREA
+    dist = CLUMP_DIST
     for t in range(1, tags + 1):
         if not 10 * count + 12 * n_codes < CC_BUFFER_END:
             break
@@ -1085,7 +1152,7 @@ def hs_block_rules(raw, params):
             return out[:0], -2
     if n_raw == 0:
         return out, 0
-    work = np.empty(BLOBS + BOX_FIELDS * n_raw + n_raw * (STRIDE + 2), np.int64)  # hs_work_size(n_raw)
+    work = np.empty(hs_work_size(n_raw), np.int64)
     column = n_raw
     pool = BLOBS + BOX_FIELDS * column
     for i in range(CFG_SIZE):
