@@ -533,9 +533,9 @@ def test_encode_command_bytes() -> None:
     assert encode_command(SetServos(500, 1000)).hex(" ") == "00 ff f4 01 e8 03"
     assert encode_command(SetBrightness(7), "i2c").hex(" ") == "00 fe 07"
     assert encode_command(SetLED(1, 2, 3), "spi").hex(" ") == "5b 00 5b fd 5b 01 5b 02 5b 03"
-    for bad in (SetServos(1001, 0), SetBrightness(256), SetLED(0, -1, 0)):
+    for bad in (lambda: SetServos(1001, 0), lambda: SetBrightness(256), lambda: SetLED(0, -1, 0)):
         with pytest.raises(ProtocolError):
-            encode_command(bad)
+            bad()  # refused when made, as every packet is
     with pytest.raises(TypeError):
         encode_command("led")  # type: ignore[arg-type]
 

@@ -13,7 +13,7 @@ import itertools
 import random
 import struct
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import pytest
@@ -204,26 +204,64 @@ def test_every_request_and_reply_of_the_spec_table() -> None:
 
 
 @pytest.mark.parametrize(
-    ("packet", "words"),
+    ("make", "words"),
     [
-        (SetServos(1001, 0), "pan"),
-        (pixy2.SetLED(0, 256, 0), "green"),
-        (ChangeProg("x" * 34), "33"),
-        (ChangeProg("café"), "ASCII"),
-        (VersionReply(1, 2, 3, 4, "x" * 11), "firmware_type"),
-        (BlocksReply.from_blocks([Block(1, 1, 1, 1, 1)] * 19), "18"),
-        (BlocksReply.from_blocks([Block(1, 1, 1, 1, 1, index=256)]), "index"),
-        (BlocksReply.from_blocks([Block(3, 1, 1, 1, 1, angle=5)]), "angle 0"),
-        (FeaturesReply(intersections=(Intersection(1, 1, tuple(Branch(0, 0) for _ in range(7))),)), "branches"),
-        (FeaturesReply(vectors=tuple(Vector(0, 0, 0, 0, 0) for _ in range(43))), "253"),
-        (GetFeatures(request=2), "request"),
-        (GetRGB(1, 1, saturate=2), "saturate"),  # type: ignore[arg-type]
-        (ResultReply(1 << 31), "value"),
+        (lambda: SetServos(1001, 0), "pan"),
+        (lambda: pixy2.SetLED(0, 256, 0), "green"),
+        (lambda: ChangeProg("x" * 34), "33"),
+        (lambda: ChangeProg("café"), "ASCII"),
+        (lambda: VersionReply(1, 2, 3, 4, "x" * 11), "firmware_type"),
+        (lambda: BlocksReply.from_blocks([Block(1, 1, 1, 1, 1)] * 19), "18"),
+        (lambda: BlocksReply.from_blocks([Block(1, 1, 1, 1, 1, index=256)]), "index"),
+        (lambda: BlocksReply.from_blocks([Block(3, 1, 1, 1, 1, angle=5)]), "angle 0"),
+        (lambda: FeaturesReply(intersections=(Intersection(1, 1, tuple(Branch(0, 0) for _ in range(7))),)), "branches"),
+        (lambda: FeaturesReply(vectors=tuple(Vector(0, 0, 0, 0, 0) for _ in range(43))), "253"),
+        (lambda: GetFeatures(request=2), "request"),
+        (lambda: GetRGB(1, 1, saturate=2), "saturate"),  # type: ignore[arg-type]
+        (lambda: ResultReply(1 << 31), "value"),
+        (lambda: GetBlocks(max_blocks=1000), "GetBlocks.max_blocks"),  # issue 17, item 4
+        (lambda: GetBlocks(sigmap=-1), "sigmap"),
+        (lambda: Vector(0, 0, 0, 300, 0), "Vector.y1"),
+        (lambda: pixy2.Barcode(1, 2, 3, 256), "Barcode.code"),
+        (lambda: Branch(1, 1 << 15), "Branch.angle"),
+        (lambda: ErrorReply(-129), "code"),
+        (lambda: SetServos(True, 0), "pan"),  # a bool is no position
     ],
 )
-def test_encode_rejects_what_the_wire_cannot_carry(packet: Packet, words: str) -> None:
-    with pytest.raises(ProtocolError, match=words):
-        encode(packet)
+def test_packets_that_the_wire_cannot_carry_are_refused_when_made(make: Callable[[], Packet], words: str) -> None:
+    # As h11's events: a packet is checked when it is made, not later inside encode().
+    with pytest.raises(ProtocolError, match=words) as info:
+        make()
+    assert isinstance(info.value, ValueError)
+
+
+def test_blocks_reply_takes_blocks_as_its_repr_shows() -> None:
+    # Issue 16, item 9: the repr said blocks=..., the constructor took only array=; encode failed late.
+    blocks = Blocks.from_blocks([Block(1, 10, 20, 5, 6, index=3, age=4)])
+    reply = BlocksReply.from_blocks(blocks)
+    for made in (
+        BlocksReply(blocks),
+        BlocksReply(blocks=blocks),
+        BlocksReply(list(blocks)),
+        BlocksReply(array=blocks.array),
+    ):
+        assert made == reply
+        assert decode(encode(made)) == [reply]
+    assert repr(reply).startswith("BlocksReply(blocks=Blocks([")
+    assert BlocksReply() == BlocksReply([])
+    with pytest.raises(ProtocolError, match="18"):
+        BlocksReply([Block(1, 1, 1, 1, 1)] * 19)
+
+
+def test_parsed_packets_are_the_ones_made_from_their_fields() -> None:
+    made = [
+        GetBlocks(3, 4), ResultReply(-1), ErrorReply(ErrorCode.SER_ERROR_BUSY), ChangeProg("video"),
+        VersionReply(1, 2, 3, 4, "general"), GetRGB(5, 6, saturate=False), pixy2.GetVersion(),
+        FeaturesReply(vectors=(Vector(1, 2, 3, 4, 5, 6),), barcodes=(pixy2.Barcode(1, 2, 3, 4),)),
+    ]  # fmt: skip
+    parsed = decode(b"".join(encode(p) for p in made))
+    assert parsed == made
+    assert [type(p) for p in parsed] == [type(p) for p in made]
 
 
 def test_encode_needs_a_packet() -> None:

@@ -1,4 +1,10 @@
-"""Argument checks shared by the public API.
+"""Argument checks shared by the public API: the one place a value is checked against its bounds.
+
+Data flow: a public entry point (``Pipeline(...)``, ``Pixy2(...)``, a packet's
+constructor, a decoder's ``feed``) passes each argument through one check
+here, which returns it in the form the code below wants (an ``int``, a
+``float``, a contiguous array, ``bytes``) or raises; nothing is checked twice
+further down. All checks take ``(value, name, *, bounds...)``.
 
 Everything a kernel receives passes through here first, so nothing that
 could make a kernel read out of bounds gets that far. Each check raises a
@@ -21,7 +27,7 @@ from typing import Any, Literal, cast, overload
 
 import numpy as np
 
-from pyxy.errors import FrameError, FrameTypeError, ParameterError, ParameterTypeError
+from pyxy.errors import FrameError, FrameTypeError, ParameterError, ParameterTypeError, PyxyError
 
 #: Largest side, length or distance in pixels: blob coordinates are 16-bit.
 MAX_SIDE = 0xFFFF
@@ -75,28 +81,119 @@ def check_channels(channels: Any) -> Literal["rgb", "bgr"]:
 
 
 @overload
-def check_int(value: Any, name: str, *, minimum: int, maximum: int = ..., allow_none: Literal[False] = ...) -> int: ...
+def check_int(
+    value: Any,
+    name: str,
+    *,
+    minimum: int,
+    maximum: int = ...,
+    allow_none: Literal[False] = ...,
+    error: type[PyxyError] | None = ...,
+) -> int: ...
 
 
 @overload
-def check_int(value: Any, name: str, *, minimum: int, maximum: int = ..., allow_none: bool) -> int | None: ...
+def check_int(
+    value: Any, name: str, *, minimum: int, maximum: int = ..., allow_none: bool, error: type[PyxyError] | None = ...
+) -> int | None: ...
 
 
-def check_int(value: Any, name: str, *, minimum: int, maximum: int = MAX_INT, allow_none: bool = False) -> int | None:
+def check_int(
+    value: Any,
+    name: str,
+    *,
+    minimum: int,
+    maximum: int = MAX_INT,
+    allow_none: bool = False,
+    error: type[PyxyError] | None = None,
+) -> int | None:
     """Return ``value`` as an ``int`` in ``minimum..maximum`` (bools are refused).
 
     ``maximum`` defaults to :data:`MAX_INT`: no integer of the public API
-    is unbounded. ``allow_none`` passes ``None`` through.
+    is unbounded. ``allow_none`` passes ``None`` through. The error is a
+    :class:`~pyxy.errors.ParameterTypeError` for a value that is no integer
+    and a :class:`~pyxy.errors.ParameterError` for one out of range, unless
+    ``error`` names the class for both (the codecs pass
+    :class:`~pyxy.errors.ProtocolError` for a packet field).
+
+    Examples
+    --------
+    >>> check_int(np.uint8(7), "max_blocks", minimum=0, maximum=255)
+    7
+    >>> check_int(1000, "GetBlocks.max_blocks", minimum=0, maximum=255)
+    Traceback (most recent call last):
+    ...
+    pyxy.errors.ParameterError: GetBlocks.max_blocks must be in 0..255, got 1000
     """
     if value is None and allow_none:
         return None
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
         kind = "an integer or None" if allow_none else "an integer"
-        raise ParameterTypeError(f"{name} must be {kind}, got {describe(value)}")
+        raise (error or ParameterTypeError)(f"{name} must be {kind} in {minimum}..{maximum}, got {describe(value)}")
     number = int(value)
     if not minimum <= number <= maximum:
-        raise ParameterError(f"{name} must be in {minimum}..{maximum}, got {number}")
+        raise (error or ParameterError)(f"{name} must be in {minimum}..{maximum}, got {number}")
     return number
+
+
+def check_bool(value: Any, name: str, *, error: type[PyxyError] | None = None) -> bool:
+    """Return ``value`` as a ``bool`` if it is ``True`` or ``False`` (a numpy bool too); 0 and 1 are refused.
+
+    The error is a :class:`~pyxy.errors.ParameterTypeError` unless ``error`` names another class.
+    """
+    if not isinstance(value, (bool, np.bool_)):
+        raise (error or ParameterTypeError)(f"{name} must be True or False, got {describe(value)}")
+    return bool(value)
+
+
+def check_frame_size(frame_size: object, name: str = "frame_size") -> tuple[int, int]:
+    """``frame_size`` as ``(width, height)`` if it is two ints in 1..65535, else :class:`ParameterError`."""
+    if (
+        not isinstance(frame_size, tuple)
+        or len(frame_size) != 2
+        or not all(
+            isinstance(v, (int, np.integer)) and not isinstance(v, bool) and 1 <= v <= 0xFFFF for v in frame_size
+        )
+    ):
+        raise ParameterError(f"{name} must be (width, height), two ints in 1..65535, got {frame_size!r}")
+    return int(frame_size[0]), int(frame_size[1])
+
+
+def as_bytes(data: object, what: str = "data") -> bytes | bytearray:
+    """``data`` as ``bytes`` or ``bytearray``, for a decoder's ``feed``.
+
+    bytes and bytearray pass as they are (no copy); anything else that
+    exposes one-byte items through the buffer protocol (a memoryview, an
+    ``array.array("B")``, a uint8 or int8 numpy array of any shape, taken in
+    C order) is copied into bytes. Anything else raises
+    :class:`~pyxy.errors.ParameterTypeError` (a ``TypeError``) naming
+    ``what``: an int in particular, which ``bytes(5)`` would quietly turn
+    into five zero bytes, and arrays of wider items, whose byte order would
+    be a guess.
+
+    Examples
+    --------
+    >>> as_bytes(np.array([0x55, 0xAA], np.uint8))
+    b'U\\xaa'
+    >>> as_bytes(5)
+    Traceback (most recent call last):
+    ...
+    pyxy.errors.ParameterTypeError: data must be bytes-like (bytes, bytearray, memoryview, a uint8 array), got int
+    """
+    if isinstance(data, (bytes, bytearray)):
+        return data
+    try:
+        view = memoryview(data)  # type: ignore[arg-type]
+    except TypeError:
+        raise ParameterTypeError(
+            f"{what} must be bytes-like (bytes, bytearray, memoryview, a uint8 array), got {type(data).__name__}"
+        ) from None
+    if view.itemsize != 1 or view.format not in ("B", "b", "c", "<B", ">B", "=B", "<b", ">b", "=b"):
+        raise ParameterTypeError(
+            f"{what} must hold one-byte items (uint8), got {type(data).__name__} "
+            f"of format {view.format!r} and {view.itemsize}-byte items"
+        )
+    return view.tobytes()
 
 
 def check_seconds(value: Any, name: str, *, allow_zero: bool = False) -> float:

@@ -1,4 +1,8 @@
-"""Pieces both Pixy codecs share: field checks, wires (byte orders), block arrays, frame objects.
+"""Pieces both Pixy codecs share: wires (byte orders), signature kinds, block arrays, frame objects.
+
+Argument checks (``as_bytes``, ``check_frame_size``, ``check_int``) live in
+:mod:`pyxy._validate`, with every other check of the public API; the first
+two are re-exported here for the codecs.
 
 Data flow: a decoder scans what it is fed (appended to the unconsumed tail
 of earlier calls, if any) with an offset and keeps only the tail it could
@@ -24,8 +28,9 @@ from typing import Any, Literal, TypeAlias
 
 import numpy as np
 
+from pyxy._validate import as_bytes, check_frame_size
 from pyxy.blocks import BLOCK_DTYPE, Block, Blocks
-from pyxy.errors import ParameterError, ParameterTypeError, ProtocolError
+from pyxy.errors import ParameterError
 
 __all__ = [
     "MAX_CODE_MEMBERS",
@@ -39,7 +44,6 @@ __all__ = [
     "as_bytes",
     "byte_order",
     "check_frame_size",
-    "check_int",
     "constructor",
     "count_skipped",
     "new_block_array",
@@ -54,43 +58,6 @@ WIRES: tuple[Wire, ...] = ("uart", "i2c", "spi")
 #: What the decoders accept from ``feed`` (any other object with one-byte items
 #: through the buffer protocol, such as a uint8 numpy array, works too; see :func:`as_bytes`).
 BytesLike: TypeAlias = bytes | bytearray | memoryview
-
-
-def as_bytes(data: object, what: str = "data") -> bytes | bytearray:
-    """``data`` as ``bytes`` or ``bytearray``, for a decoder's ``feed``.
-
-    bytes and bytearray pass as they are (no copy); anything else that
-    exposes one-byte items through the buffer protocol (a memoryview, an
-    ``array.array("B")``, a uint8 or int8 numpy array of any shape, taken in
-    C order) is copied into bytes. Anything else raises
-    :class:`~pyxy.errors.ParameterTypeError` (a ``TypeError``) naming
-    ``what``: an int in particular, which ``bytes(5)`` would quietly turn
-    into five zero bytes, and arrays of wider items, whose byte order would
-    be a guess.
-
-    Examples
-    --------
-    >>> as_bytes(np.array([0x55, 0xAA], np.uint8))
-    b'U\xaa'
-    >>> as_bytes(5)
-    Traceback (most recent call last):
-    ...
-    pyxy.errors.ParameterTypeError: data must be bytes-like (bytes, bytearray, memoryview, a uint8 array), got int
-    """
-    if isinstance(data, (bytes, bytearray)):
-        return data
-    try:
-        view = memoryview(data)  # type: ignore[arg-type]
-    except TypeError:
-        raise ParameterTypeError(
-            f"{what} must be bytes-like (bytes, bytearray, memoryview, a uint8 array), got {type(data).__name__}"
-        ) from None
-    if view.itemsize != 1 or view.format not in ("B", "b", "c", "<B", ">B", "=B", "<b", ">b", "=b"):
-        raise ParameterTypeError(
-            f"{what} must hold one-byte items (uint8), got {type(data).__name__} "
-            f"of format {view.format!r} and {view.itemsize}-byte items"
-        )
-    return view.tobytes()
 
 
 #: The block fields both wire formats carry, in their wire order.
@@ -165,27 +132,6 @@ def count_skipped(buf: bytes | bytearray, start: int, end: int, idle: bytes) -> 
     return end - start - quiet, quiet
 
 
-def check_frame_size(frame_size: object) -> tuple[int, int]:
-    """``frame_size`` as ``(width, height)`` if it is two ints in 1..65535, else :class:`ParameterError`."""
-    if (
-        not isinstance(frame_size, tuple)
-        or len(frame_size) != 2
-        or not all(isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= 0xFFFF for v in frame_size)
-    ):
-        raise ParameterError(f"frame_size must be (width, height), two ints in 1..65535, got {frame_size!r}")
-    return frame_size[0], frame_size[1]
-
-
-def check_int(what: str, value: object, low: int, high: int) -> int:
-    """``value`` as an int if it is one in ``low..high``, else :class:`ProtocolError` naming ``what``."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise ProtocolError(f"{what} must be an integer in {low}..{high}, got {value!r}")
-    number = int(value)
-    if not low <= number <= high:
-        raise ProtocolError(f"{what} must be in {low}..{high} to fit the wire format, got {number}")
-    return number
-
-
 class BlockRows:
     """Base of the frozen dataclasses that carry blocks (a Pixy 1 frame, a Pixy2 getBlocks reply).
 
@@ -236,8 +182,9 @@ def constructor(cls: type[Any]) -> Callable[..., Any]:
     CPython 3.11: 190 against 560 ns for two fields): the generated
     ``__init__`` of a frozen dataclass sets each field through
     ``object.__setattr__``, and the decoders make one object per frame. This
-    sets the slots through their descriptors instead. Only for classes of this
-    package without ``__post_init__``.
+    sets the slots through their descriptors instead, and so skips the
+    checks a packet's ``__post_init__`` makes: only for fields the caller has
+    checked already (a decoder's, from bytes that fit the wire format).
     """
     names = [f.name for f in dataclasses.fields(cls)]
     setters = [cls.__dict__[name].__set__ for name in names]
@@ -261,7 +208,14 @@ def constructor(cls: type[Any]) -> Callable[..., Any]:
             return obj
 
         return make_two
-    raise TypeError(f"constructor() serves classes of one or two fields, not {cls.__name__}")
+
+    def make(*values: Any) -> Any:
+        obj = new(cls)
+        for setter, value in zip(setters, values, strict=True):
+            setter(obj, value)
+        return obj
+
+    return make
 
 
 @contextmanager

@@ -20,12 +20,14 @@ from __future__ import annotations
 import bisect
 import re
 import struct
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import IntEnum
 from typing import TypeAlias
 
+from pyxy._validate import check_int
 from pyxy.errors import ProtocolError
-from pyxy.protocol._common import BytesLike, Wire, as_bytes, byte_order, check_int, count_skipped
+from pyxy.protocol._common import BytesLike, Wire, as_bytes, byte_order, constructor, count_skipped
 
 __all__ = [
     "RCS_MAX_POS",
@@ -75,12 +77,18 @@ class SetServos:
     pan: int
     tilt: int
 
+    def __post_init__(self) -> None:
+        _command_bytes(self)
+
 
 @dataclass(frozen=True, slots=True)
 class SetBrightness:
     """Set the camera's brightness (exposure), 0..255 (``00 fe``, then u8)."""
 
     brightness: int
+
+    def __post_init__(self) -> None:
+        _command_bytes(self)
 
 
 @dataclass(frozen=True, slots=True)
@@ -90,6 +98,9 @@ class SetLED:
     red: int
     green: int
     blue: int
+
+    def __post_init__(self) -> None:
+        _command_bytes(self)
 
 
 #: A host-to-Pixy command.
@@ -105,16 +116,27 @@ _COMMAND_SIZE: dict[int, int] = {  # whole command in bytes, by its second byte
 
 def _command_bytes(command: Command) -> bytes:
     if isinstance(command, SetServos):
-        pan = check_int("SetServos.pan", command.pan, 0, RCS_MAX_POS)
-        tilt = check_int("SetServos.tilt", command.tilt, 0, RCS_MAX_POS)
+        pan = check_int(command.pan, "SetServos.pan", minimum=0, maximum=RCS_MAX_POS, error=ProtocolError)
+        tilt = check_int(command.tilt, "SetServos.tilt", minimum=0, maximum=RCS_MAX_POS, error=ProtocolError)
         return struct.pack("<BBHH", 0, CommandSync.PIXY_SERVO_SYNC, pan, tilt)
     if isinstance(command, SetBrightness):
-        brightness = check_int("SetBrightness.brightness", command.brightness, 0, 255)
+        brightness = check_int(
+            command.brightness, "SetBrightness.brightness", minimum=0, maximum=255, error=ProtocolError
+        )
         return bytes((0, CommandSync.PIXY_CAM_BRIGHTNESS_SYNC, brightness))
     if isinstance(command, SetLED):
-        colour = [check_int(f"SetLED.{name}", getattr(command, name), 0, 255) for name in ("red", "green", "blue")]
+        colour = [
+            check_int(getattr(command, name), f"SetLED.{name}", minimum=0, maximum=255, error=ProtocolError)
+            for name in ("red", "green", "blue")
+        ]
         return bytes((0, CommandSync.PIXY_LED_SYNC, *colour))
     raise TypeError(f"command must be SetServos, SetBrightness or SetLED, got {type(command).__name__}")
+
+
+# The decoder's constructors, for fields it has checked (a command is checked when it is made).
+_make_servos: Callable[..., SetServos] = constructor(SetServos)
+_make_brightness: Callable[..., SetBrightness] = constructor(SetBrightness)
+_make_led: Callable[..., SetLED] = constructor(SetLED)
 
 
 def encode_command(command: Command, link: Wire = "uart") -> bytes:
@@ -327,10 +349,10 @@ def _parse_command(buf: bytearray, c: int) -> Command | None:
         pan, tilt = struct.unpack_from("<HH", buf, c + 2)
         if pan > RCS_MAX_POS or tilt > RCS_MAX_POS:
             return None
-        return SetServos(pan, tilt)
+        return _make_servos(pan, tilt)
     if kind == CommandSync.PIXY_CAM_BRIGHTNESS_SYNC:
-        return SetBrightness(buf[c + 2])
-    return SetLED(buf[c + 2], buf[c + 3], buf[c + 4])
+        return _make_brightness(buf[c + 2])
+    return _make_led(buf[c + 2], buf[c + 3], buf[c + 4])
 
 
 def decode_commands(data: BytesLike, link: Wire = "uart") -> list[Command]:

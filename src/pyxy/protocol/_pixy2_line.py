@@ -1,7 +1,9 @@
 """Pixy2 line tracking's packets: getFeatures and its reply (vectors, intersections, barcodes) and
 the line program's setters, each a frozen dataclass.
 
-Data flow: as in ``_pixy2_packets`` (``_payload``, ``_length_ok``, ``_parse``);
+Data flow: as in ``_pixy2_packets`` (fields checked when a packet or one of
+its parts is made; ``_payload``, ``_length_ok``, ``_parse``, which builds
+parts and replies without checking them again);
 a getFeatures reply's payload is a list of ``u8 type, u8 length, items``
 records (:class:`Feature` types). :mod:`pyxy.protocol.pixy2` re-exports every
 public name. Line coordinates are on Pixy2's 79x52 line grid; angles are in
@@ -11,12 +13,14 @@ degrees, 0 straight up the image, +90 left, -90 right.
 from __future__ import annotations
 
 import struct
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import IntEnum, IntFlag
 from typing import ClassVar
 
+from pyxy._validate import check_int
 from pyxy.errors import ProtocolError
-from pyxy.protocol._common import check_int
+from pyxy.protocol._common import constructor
 from pyxy.protocol._pixy2_packets import MAX_PAYLOAD, Packet, PacketType, Reply, Request, _Fixed
 
 __all__ = [
@@ -103,6 +107,9 @@ class Vector:
     index: int
     flags: int = 0
 
+    def __post_init__(self) -> None:
+        _vector_bytes(None, self)
+
 
 @dataclass(frozen=True, slots=True)
 class Branch:
@@ -110,6 +117,10 @@ class Branch:
 
     index: int
     angle: int
+
+    def __post_init__(self) -> None:
+        check_int(self.index, "Branch.index", minimum=0, maximum=0xFF, error=ProtocolError)
+        check_int(self.angle, "Branch.angle", minimum=-0x8000, maximum=0x7FFF, error=ProtocolError)
 
 
 @dataclass(frozen=True, slots=True)
@@ -119,6 +130,9 @@ class Intersection:
     x: int
     y: int
     branches: tuple[Branch, ...] = ()
+
+    def __post_init__(self) -> None:
+        _intersection_bytes(None, self)
 
 
 @dataclass(frozen=True, slots=True)
@@ -130,6 +144,9 @@ class Barcode:
     flags: int
     code: int
 
+    def __post_init__(self) -> None:
+        _barcode_bytes(None, self)
+
 
 @dataclass(frozen=True, slots=True)
 class FeaturesReply(Reply):
@@ -139,6 +156,9 @@ class FeaturesReply(Reply):
     vectors: tuple[Vector, ...] = ()
     intersections: tuple[Intersection, ...] = ()
     barcodes: tuple[Barcode, ...] = ()
+
+    def __post_init__(self) -> None:
+        self._payload()
 
     def _payload(self) -> bytes:
         parts = []
@@ -174,46 +194,63 @@ class FeaturesReply(Reply):
             if len(body) != size:
                 return None
             if kind == Feature.LINE_VECTOR and size % 6 == 0:
-                vectors += (Vector(*body[i : i + 6]) for i in range(0, size, 6))
+                vectors += (_make_vector(*body[i : i + 6]) for i in range(0, size, 6))
             elif kind == Feature.LINE_INTERSECTION and size % _INTERSECTION.size == 0:
                 for i in range(0, size, _INTERSECTION.size):
                     fields = _INTERSECTION.unpack_from(body, i)
                     x, y, count = fields[:3]
                     if count > _MAX_BRANCHES:
                         return None
-                    branches = tuple(Branch(fields[4 + 3 * k], fields[6 + 3 * k]) for k in range(count))
-                    intersections.append(Intersection(x, y, branches))
+                    branches = tuple(_make_branch(fields[4 + 3 * k], fields[6 + 3 * k]) for k in range(count))
+                    intersections.append(_make_intersection(x, y, branches))
             elif kind == Feature.LINE_BARCODE and size % 4 == 0:
-                barcodes += (Barcode(*body[i : i + 4]) for i in range(0, size, 4))
+                barcodes += (_make_barcode(*body[i : i + 4]) for i in range(0, size, 4))
             else:
                 return None  # an unknown kind or a ragged length: not a reply Pixy2 sends
             offset += 2 + size
-        return cls(tuple(vectors), tuple(intersections), tuple(barcodes))
+        return _make_features(tuple(vectors), tuple(intersections), tuple(barcodes))
 
 
-def _vector_bytes(i: int, vector: Vector) -> bytes:
+# The parser's constructors: the fields come from bytes of the wire, so they fit it.
+_make_vector = constructor(Vector)
+_make_branch = constructor(Branch)
+_make_intersection = constructor(Intersection)
+_make_barcode = constructor(Barcode)
+_make_features: Callable[..., FeaturesReply] = constructor(FeaturesReply)
+
+
+def _vector_bytes(i: int | None, vector: Vector) -> bytes:
     names = ("x0", "y0", "x1", "y1", "index", "flags")
-    return bytes(check_int(f"vectors[{i}].{name}", getattr(vector, name), 0, 0xFF) for name in names)
+    where = "Vector" if i is None else f"vectors[{i}]"
+    return bytes(
+        check_int(getattr(vector, name), f"{where}.{name}", minimum=0, maximum=0xFF, error=ProtocolError)
+        for name in names
+    )
 
 
-def _intersection_bytes(i: int, intersection: Intersection) -> bytes:
-    x = check_int(f"intersections[{i}].x", intersection.x, 0, 0xFF)
-    y = check_int(f"intersections[{i}].y", intersection.y, 0, 0xFF)
+def _intersection_bytes(i: int | None, intersection: Intersection) -> bytes:
+    where = "Intersection" if i is None else f"intersections[{i}]"
+    x = check_int(intersection.x, f"{where}.x", minimum=0, maximum=0xFF, error=ProtocolError)
+    y = check_int(intersection.y, f"{where}.y", minimum=0, maximum=0xFF, error=ProtocolError)
     branches = tuple(intersection.branches)
     if len(branches) > _MAX_BRANCHES:
-        raise ProtocolError(f"intersections[{i}] has {len(branches)} branches; at most {_MAX_BRANCHES} fit")
+        raise ProtocolError(f"{where} has {len(branches)} branches; at most {_MAX_BRANCHES} fit")
     words: list[int] = []
     for k, branch in enumerate(branches):
-        where = f"intersections[{i}].branches[{k}]"
-        words += (check_int(f"{where}.index", branch.index, 0, 0xFF), 0)
-        words.append(check_int(f"{where}.angle", branch.angle, -0x8000, 0x7FFF))
+        at = f"{where}.branches[{k}]"
+        words += (check_int(branch.index, f"{at}.index", minimum=0, maximum=0xFF, error=ProtocolError), 0)
+        words.append(check_int(branch.angle, f"{at}.angle", minimum=-0x8000, maximum=0x7FFF, error=ProtocolError))
     words += (0, 0, 0) * (_MAX_BRANCHES - len(branches))  # unused branches are zero
     return _INTERSECTION.pack(x, y, len(branches), 0, *words)
 
 
-def _barcode_bytes(i: int, barcode: Barcode) -> bytes:
+def _barcode_bytes(i: int | None, barcode: Barcode) -> bytes:
     names = ("x", "y", "flags", "code")
-    return bytes(check_int(f"barcodes[{i}].{name}", getattr(barcode, name), 0, 0xFF) for name in names)
+    where = "Barcode" if i is None else f"barcodes[{i}]"
+    return bytes(
+        check_int(getattr(barcode, name), f"{where}.{name}", minimum=0, maximum=0xFF, error=ProtocolError)
+        for name in names
+    )
 
 
 @dataclass(frozen=True, slots=True)

@@ -1,26 +1,32 @@
 """Pixy2 packets other than line tracking's: the wire constants, the packet base classes, and every
 general, colour-tracking (CCC) and video request and reply, each a frozen dataclass.
 
-Data flow: ``packet._payload()`` gives the payload bytes (raising ProtocolError
-for a field that does not fit); ``cls._length_ok(length)`` says whether a header
-can belong to the type, and ``cls._parse(payload)`` makes the packet back or
-None. :mod:`pyxy.protocol.pixy2` frames payloads with headers and re-exports
-every public name; line tracking's packets are in ``_pixy2_line``.
+Data flow: a packet is checked when it is made (``GetBlocks(max_blocks=1000)``
+raises ProtocolError naming the field, as h11's events do), so every packet
+that exists fits the wire; ``packet._payload()`` then gives the payload bytes.
+``cls._length_ok(length)`` says whether a header can belong to the type, and
+``cls._parse(payload)`` makes the packet back or None, through a constructor
+that skips the checks (:func:`~pyxy.protocol._common.constructor`): the bytes
+fit the wire format already, and the parser's ranges are checked there.
+:mod:`pyxy.protocol.pixy2` frames payloads with headers and re-exports every
+public name; line tracking's packets are in ``_pixy2_line``.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import struct
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from enum import IntEnum, IntFlag
-from typing import ClassVar
+from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 
-from pyxy.blocks import Block
+from pyxy._validate import check_bool, check_int
+from pyxy.blocks import Block, Blocks
 from pyxy.errors import ProtocolError
-from pyxy.protocol._common import BlockRows, check_int, constructor, new_block_array
+from pyxy.protocol._common import BlockRows, constructor, new_block_array
 
 __all__ = [
     "BLOCKS_WIRE_DTYPE",
@@ -149,6 +155,9 @@ _RANGES = {
 }
 
 
+_P = TypeVar("_P")
+
+
 class Packet:
     """Base of every Pixy2 packet: a frozen dataclass with a ``TYPE``.
 
@@ -185,23 +194,43 @@ class Reply(Packet):
     __slots__ = ()
 
 
+_FIELDS: dict[type, list[tuple[str, tuple[int, int]]]] = {}  # _Fixed._fields, by class
+_TRUSTED: dict[type, Callable[..., Any]] = {}  # constructors that skip the checks, by class
+
+
+def _trusted(cls: type[_P]) -> Callable[..., _P]:
+    # cls(*fields) without __post_init__'s checks, for fields a parser has checked.
+    make = _TRUSTED.get(cls)
+    if make is None:
+        make = _TRUSTED[cls] = constructor(cls) if dataclasses.fields(cls) else (lambda: object.__new__(cls))  # type: ignore[arg-type]
+    return make
+
+
 class _Fixed(Packet):
     # A packet whose payload is one struct: its dataclass fields in order,
-    # each within the range of its format character or of _LIMITS.
+    # each within the range of its format character or of _LIMITS, checked
+    # when the packet is made.
     __slots__ = ()
     _FORMAT: ClassVar[struct.Struct] = struct.Struct("<")
     _LIMITS: ClassVar[dict[str, tuple[int, int]]] = {}
 
     @classmethod
     def _fields(cls) -> list[tuple[str, tuple[int, int]]]:
-        chars = cls._FORMAT.format.lstrip("<").replace("x", "")  # pad bytes have no field
-        names = [f.name for f in dataclasses.fields(cls)]  # type: ignore[arg-type]
-        return [(name, cls._LIMITS.get(name, _RANGES[char])) for name, char in zip(names, chars, strict=True)]
+        fields = _FIELDS.get(cls)
+        if fields is None:
+            chars = cls._FORMAT.format.lstrip("<").replace("x", "")  # pad bytes have no field
+            names = [f.name for f in dataclasses.fields(cls)]  # type: ignore[arg-type]
+            fields = [(name, cls._LIMITS.get(name, _RANGES[char])) for name, char in zip(names, chars, strict=True)]
+            _FIELDS[cls] = fields
+        return fields
+
+    def __post_init__(self) -> None:
+        kind = type(self).__name__
+        for name, (low, high) in self._fields():
+            check_int(getattr(self, name), f"{kind}.{name}", minimum=low, maximum=high, error=ProtocolError)
 
     def _payload(self) -> bytes:
-        kind = type(self).__name__
-        values = [check_int(f"{kind}.{name}", getattr(self, name), *limits) for name, limits in self._fields()]
-        return self._FORMAT.pack(*values)
+        return self._FORMAT.pack(*[int(getattr(self, name)) for name, _ in self._fields()])
 
     @classmethod
     def _length_ok(cls, length: int) -> bool:
@@ -213,7 +242,7 @@ class _Fixed(Packet):
         for value, (_, (low, high)) in zip(values, cls._fields(), strict=True):
             if not low <= value <= high:
                 return None
-        return cls(*values)
+        return _trusted(cls)(*values)
 
 
 @dataclass(frozen=True, slots=True)
@@ -241,9 +270,9 @@ class ErrorReply(_Fixed, Reply):
     def _parse(cls, payload: bytes) -> Packet | None:
         (code,) = cls._FORMAT.unpack(payload)
         try:
-            return cls(ErrorCode(code))
+            return _trusted(cls)(ErrorCode(code))
         except ValueError:
-            return cls(code)
+            return _trusted(cls)(code)
 
 
 @dataclass(frozen=True, slots=True)
@@ -253,13 +282,14 @@ class ChangeProg(Request):
     TYPE: ClassVar[PacketType] = PacketType.PIXY_TYPE_REQUEST_CHANGE_PROG
     name: str
 
-    def _payload(self) -> bytes:
+    def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name.isascii() or "\0" in self.name:
             raise ProtocolError(f"ChangeProg.name must be ASCII text without NUL, got {self.name!r}")
-        raw = self.name.encode("ascii")
-        if len(raw) > _PROG_NAME_SIZE:
-            raise ProtocolError(f"ChangeProg.name must be at most {_PROG_NAME_SIZE} bytes, got {len(raw)}")
-        return raw.ljust(_PROG_NAME_SIZE, b"\0")  # the Arduino library always sends 33 bytes
+        if len(self.name) > _PROG_NAME_SIZE:
+            raise ProtocolError(f"ChangeProg.name must be at most {_PROG_NAME_SIZE} bytes, got {len(self.name)}")
+
+    def _payload(self) -> bytes:
+        return self.name.encode("ascii").ljust(_PROG_NAME_SIZE, b"\0")  # the Arduino library always sends 33 bytes
 
     @classmethod
     def _length_ok(cls, length: int) -> bool:
@@ -268,7 +298,7 @@ class ChangeProg(Request):
     @classmethod
     def _parse(cls, payload: bytes) -> Packet | None:
         raw = payload.split(b"\0", 1)[0]
-        return cls(raw.decode("ascii")) if raw.isascii() else None
+        return _trusted(cls)(raw.decode("ascii")) if raw.isascii() else None
 
 
 @dataclass(frozen=True, slots=True)
@@ -308,15 +338,27 @@ class VersionReply(Reply):
     firmware_build: int
     firmware_type: str
 
-    def _payload(self) -> bytes:
-        hardware = check_int("VersionReply.hardware", self.hardware, 0, 0xFFFF)
-        major = check_int("VersionReply.firmware_major", self.firmware_major, 0, 0xFF)
-        minor = check_int("VersionReply.firmware_minor", self.firmware_minor, 0, 0xFF)
-        build = check_int("VersionReply.firmware_build", self.firmware_build, 0, 0xFFFF)
+    def __post_init__(self) -> None:
+        self._values()
+
+    def _values(self) -> tuple[int, int, int, int, bytes]:
+        hardware = check_int(self.hardware, "VersionReply.hardware", minimum=0, maximum=0xFFFF, error=ProtocolError)
+        major = check_int(
+            self.firmware_major, "VersionReply.firmware_major", minimum=0, maximum=0xFF, error=ProtocolError
+        )
+        minor = check_int(
+            self.firmware_minor, "VersionReply.firmware_minor", minimum=0, maximum=0xFF, error=ProtocolError
+        )
+        build = check_int(
+            self.firmware_build, "VersionReply.firmware_build", minimum=0, maximum=0xFFFF, error=ProtocolError
+        )
         kind = self.firmware_type
         if not isinstance(kind, str) or not kind.isascii() or "\0" in kind or len(kind) > _FIRMWARE_TYPE_SIZE:
             raise ProtocolError(f"VersionReply.firmware_type must be up to 10 ASCII characters, got {kind!r}")
-        return self._FORMAT.pack(hardware, major, minor, build, kind.encode("ascii"))
+        return hardware, major, minor, build, kind.encode("ascii")
+
+    def _payload(self) -> bytes:
+        return self._FORMAT.pack(*self._values())
 
     @classmethod
     def _length_ok(cls, length: int) -> bool:
@@ -326,7 +368,7 @@ class VersionReply(Reply):
     def _parse(cls, payload: bytes) -> Packet | None:
         hardware, major, minor, build, raw = cls._FORMAT.unpack(payload)
         kind = raw.split(b"\0", 1)[0]
-        return cls(hardware, major, minor, build, kind.decode("ascii")) if kind.isascii() else None
+        return _trusted(cls)(hardware, major, minor, build, kind.decode("ascii")) if kind.isascii() else None
 
 
 @dataclass(frozen=True, slots=True)
@@ -414,11 +456,20 @@ class BlocksReply(BlockRows, Reply):
     TYPE: ClassVar[PacketType] = PacketType.CCC_RESPONSE_BLOCKS
     array: np.ndarray
 
+    def __init__(self, blocks: Blocks | Iterable[Block] | np.ndarray = (), *, array: np.ndarray | None = None) -> None:
+        if array is not None:
+            blocks = array
+        if isinstance(blocks, Blocks):
+            rows = blocks.array
+        elif isinstance(blocks, np.ndarray):
+            rows = Blocks(blocks).array  # a BLOCK_DTYPE array (ParameterError for another), read-only
+        else:
+            rows = Blocks.from_blocks(blocks).array
+        _check_blocks(rows)
+        object.__setattr__(self, "array", rows)
+
     def _payload(self) -> bytes:
-        blocks = self.blocks
-        if len(blocks) > MAX_BLOCKS_PER_REPLY:
-            raise ProtocolError(f"a getBlocks reply holds at most {MAX_BLOCKS_PER_REPLY} blocks, got {len(blocks)}")
-        return b"".join(_block_bytes(i, block) for i, block in enumerate(blocks))
+        return b"".join(_block_bytes(i, block) for i, block in enumerate(self.blocks))
 
     @classmethod
     def _length_ok(cls, length: int) -> bool:
@@ -429,12 +480,30 @@ class BlocksReply(BlockRows, Reply):
         return cls(_blocks_array(payload))
 
 
-_make_blocks_reply = constructor(BlocksReply)  # BlocksReply(array), faster
+_make_blocks_reply = constructor(BlocksReply)  # BlocksReply(array), faster, unchecked
 _WIRE_BLOCK = struct.Struct("<5HhBB")
+_U16 = ("signature", "x", "y", "width", "height")
+
+
+def _check_blocks(rows: np.ndarray) -> None:
+    # What one getBlocks reply can carry, checked at once; the first block at fault is named.
+    if len(rows) > MAX_BLOCKS_PER_REPLY:
+        raise ProtocolError(f"a getBlocks reply holds at most {MAX_BLOCKS_PER_REPLY} blocks, got {len(rows)}")
+    ok = np.ones(len(rows), bool)
+    for name in _U16:
+        ok &= (rows[name] >= 0) & (rows[name] <= 0xFFFF)
+    angle = rows["angle"]
+    ok &= (angle >= -0x8000) & (angle <= 0x7FFF)
+    ok &= ~((rows["signature"] >= 1) & (rows["signature"] <= 7) & (angle != 0))
+    for name in ("index", "age"):  # -1: unknown, sent as 0
+        ok &= (rows[name] >= -1) & (rows[name] <= 0xFF)
+    if not ok.all():
+        i = int(np.flatnonzero(~ok)[0])
+        _block_bytes(i, Blocks(rows)[i])  # raises, naming the field
 
 
 def _block_bytes(i: int, block: Block) -> bytes:
-    signature = check_int(f"blocks[{i}].signature", block.signature, 0, 0xFFFF)
+    signature = check_int(block.signature, f"blocks[{i}].signature", minimum=0, maximum=0xFFFF, error=ProtocolError)
     if 1 <= signature <= 7 and block.angle:
         raise ProtocolError(
             f"blocks[{i}] has signature {signature} (a normal block, 1..7), which Pixy2 sends with angle 0, "
@@ -442,13 +511,17 @@ def _block_bytes(i: int, block: Block) -> bytes:
         )
     return _WIRE_BLOCK.pack(
         signature,
-        check_int(f"blocks[{i}].x", block.x, 0, 0xFFFF),
-        check_int(f"blocks[{i}].y", block.y, 0, 0xFFFF),
-        check_int(f"blocks[{i}].width", block.width, 0, 0xFFFF),
-        check_int(f"blocks[{i}].height", block.height, 0, 0xFFFF),
-        check_int(f"blocks[{i}].angle", block.angle, -0x8000, 0x7FFF),
-        0 if block.index is None else check_int(f"blocks[{i}].index", block.index, 0, 0xFF),
-        0 if block.age is None else check_int(f"blocks[{i}].age", block.age, 0, 0xFF),
+        check_int(block.x, f"blocks[{i}].x", minimum=0, maximum=0xFFFF, error=ProtocolError),
+        check_int(block.y, f"blocks[{i}].y", minimum=0, maximum=0xFFFF, error=ProtocolError),
+        check_int(block.width, f"blocks[{i}].width", minimum=0, maximum=0xFFFF, error=ProtocolError),
+        check_int(block.height, f"blocks[{i}].height", minimum=0, maximum=0xFFFF, error=ProtocolError),
+        check_int(block.angle, f"blocks[{i}].angle", minimum=-0x8000, maximum=0x7FFF, error=ProtocolError),
+        0
+        if block.index is None
+        else check_int(block.index, f"blocks[{i}].index", minimum=0, maximum=0xFF, error=ProtocolError),
+        0
+        if block.age is None
+        else check_int(block.age, f"blocks[{i}].age", minimum=0, maximum=0xFF, error=ProtocolError),
     )
 
 
@@ -472,12 +545,13 @@ class GetRGB(Request):
     y: int
     saturate: bool = True
 
+    def __post_init__(self) -> None:
+        check_int(self.x, "GetRGB.x", minimum=0, maximum=0xFFFF, error=ProtocolError)
+        check_int(self.y, "GetRGB.y", minimum=0, maximum=0xFFFF, error=ProtocolError)
+        check_bool(self.saturate, "GetRGB.saturate", error=ProtocolError)
+
     def _payload(self) -> bytes:
-        x = check_int("GetRGB.x", self.x, 0, 0xFFFF)
-        y = check_int("GetRGB.y", self.y, 0, 0xFFFF)
-        if not isinstance(self.saturate, (bool, np.bool_)):
-            raise ProtocolError(f"GetRGB.saturate must be True or False, got {self.saturate!r}")
-        return self._FORMAT.pack(x, y, bool(self.saturate))
+        return self._FORMAT.pack(int(self.x), int(self.y), bool(self.saturate))
 
     @classmethod
     def _length_ok(cls, length: int) -> bool:
@@ -486,4 +560,4 @@ class GetRGB(Request):
     @classmethod
     def _parse(cls, payload: bytes) -> Packet | None:
         x, y, saturate = cls._FORMAT.unpack(payload)
-        return cls(x, y, saturate != 0)
+        return _trusted(cls)(x, y, saturate != 0)

@@ -70,8 +70,9 @@ from enum import IntEnum
 
 import numpy as np
 
+from pyxy._validate import check_int
 from pyxy.blocks import Block
-from pyxy.errors import ParameterError, ProtocolError
+from pyxy.errors import ProtocolError
 from pyxy.protocol._common import (
     SIGNATURE_KINDS,
     WIRE_FIELDS,
@@ -83,7 +84,6 @@ from pyxy.protocol._common import (
     as_bytes,
     byte_order,
     check_frame_size,
-    check_int,
     constructor,
     count_skipped,
     new_block_array,
@@ -271,11 +271,11 @@ def encode_frame(blocks: Iterable[Block], link: Wire = "uart") -> bytes:
     for i, block in enumerate(blocks):
         if not isinstance(block, Block):
             raise TypeError(f"blocks[{i}] must be a pyxy.Block, got {type(block).__name__}")
-        signature = check_int(f"blocks[{i}].signature", block.signature, 1, 0xFFFF)
-        x = check_int(f"blocks[{i}].x", block.x, 0, 0xFFFF)
-        y = check_int(f"blocks[{i}].y", block.y, 0, 0xFFFF)
-        width = check_int(f"blocks[{i}].width", block.width, 0, 0xFFFF)
-        height = check_int(f"blocks[{i}].height", block.height, 0, 0xFFFF)
+        signature = check_int(block.signature, f"blocks[{i}].signature", minimum=1, maximum=0xFFFF, error=ProtocolError)
+        x = check_int(block.x, f"blocks[{i}].x", minimum=0, maximum=0xFFFF, error=ProtocolError)
+        y = check_int(block.y, f"blocks[{i}].y", minimum=0, maximum=0xFFFF, error=ProtocolError)
+        width = check_int(block.width, f"blocks[{i}].width", minimum=0, maximum=0xFFFF, error=ProtocolError)
+        height = check_int(block.height, f"blocks[{i}].height", minimum=0, maximum=0xFFFF, error=ProtocolError)
         total = signature + x + y + width + height
         if signature <= MAX_NORMAL_SIGNATURE:
             if block.angle:
@@ -285,7 +285,7 @@ def encode_frame(blocks: Iterable[Block], link: Wire = "uart") -> bytes:
                 )
             parts.append(normal.pack(Word.PIXY_START_WORD, total & 0xFFFF, signature, x, y, width, height))
         else:
-            angle = check_int(f"blocks[{i}].angle", block.angle, -0x8000, 0x7FFF)
+            angle = check_int(block.angle, f"blocks[{i}].angle", minimum=-0x8000, maximum=0x7FFF, error=ProtocolError)
             checksum = (total + angle) & 0xFFFF
             parts.append(colour.pack(Word.PIXY_START_WORD_CC, checksum, signature, x, y, width, height, angle))
     if not parts:
@@ -334,9 +334,7 @@ class Decoder:
         self, link: Wire = "uart", *, max_blocks: int = MAX_FRAME_BLOCKS, frame_size: tuple[int, int] = FRAME_SIZE
     ) -> None:
         order = byte_order(link)
-        if isinstance(max_blocks, bool) or not isinstance(max_blocks, int) or max_blocks < 1:
-            raise ParameterError(f"max_blocks must be an int >= 1, got {max_blocks!r}")
-        self._max_blocks = max_blocks
+        self._max_blocks = check_int(max_blocks, "max_blocks", minimum=1)
         self._frame_size = check_frame_size(frame_size)
         self._start = struct.pack(order + "H", Word.PIXY_START_WORD)
         self._high = 0 if order == ">" else 1  # where in a word its high byte sits
