@@ -423,9 +423,9 @@ def test_teach_reports_the_region_and_the_rest_and_narrows_against_the_rest(
     out = tmp_path / "sigs.json"
     assert main(["teach", coffee, "--roi", "76,69,405,320", "--out", str(out)]) == 0
     narrowed = capsys.readouterr()
-    assert "signature 1: red, hue 216..10" in narrowed.out
+    assert "signature 1: red, hue 254..10" in narrowed.out
     assert re.search(
-        r"selects 53% of the region and 1\.1% of the rest of the image; the largest block is 1\.0x", narrowed.out
+        r"selects 52% of the region and 1\.0% of the rest of the image; the largest block is 1\.0x", narrowed.out
     )
     assert "(narrowed to reject the rest of the image)" in narrowed.out
     assert "warning" not in narrowed.err

@@ -123,7 +123,8 @@ def _oracle(region: np.ndarray, negatives: np.ndarray, dom: int) -> float:
     ):
         hue = ((lo + dom - 128) % 256, (hi + dom - 128) % 256)
         r, n = _discriminate.box_shares(region, negatives, hue, (s0, 255), (v0, 255))
-        best = max(best, r - _discriminate.REST_WEIGHT * n)
+        size = _discriminate.SIZE_PENALTY * (hi - lo + (255 - s0) / 4)
+        best = max(best, r - _discriminate.REST_WEIGHT * n - size)
     return best
 
 

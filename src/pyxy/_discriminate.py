@@ -17,7 +17,8 @@ Data flow::
         HUE_WINDOW in steps of HUE_STEP, saturation from HUELESS_SATURATION
         and value from HUELESS_VALUE upwards, both open to 255
       --score = share of the region kept - REST_WEIGHT * share of the
-        negatives kept--> the best box (region share, negatives share)
+        negatives kept - SIZE_PENALTY * its hue and saturation span--> the best box
+        (region share, negatives share)
 
 The score is Youden's J with the negatives weighted: a colour cell is worth
 including when it holds a larger share of the region than REST_WEIGHT
@@ -43,6 +44,11 @@ SATURATION_STEP = 8
 VALUE_STEP = 16
 #: Weight of the negatives' share against the region's in the score.
 REST_WEIGHT = 1.5
+#: Score lost per hue level a box spans (and per saturation level, a quarter of it): a
+#: box widens only for region pixels, never into colours the region lacks, so a colour
+#: the photograph happens not to show elsewhere is not accepted. Value costs nothing:
+#: Pixy leaves brightness open, which keeps a signature working in other light.
+SIZE_PENALTY = 0.0005
 
 _S_BINS = 256 // SATURATION_STEP
 _V_BINS = 256 // VALUE_STEP
@@ -60,7 +66,24 @@ class Box:
 
     @property
     def score(self) -> float:
-        return self.region_share - REST_WEIGHT * self.negatives_share
+        return score(self.region_share, self.negatives_share, self.hue, self.saturation, self.value)
+
+
+def score(
+    region_share: float,
+    negatives_share: float,
+    hue: tuple[int, int],
+    saturation: tuple[int, int],
+    value: tuple[int, int],
+) -> float:
+    """The search's score of a box given in levels (module docstring)."""
+    size = _size_penalty((hue[1] - hue[0]) % 256, saturation[1] - saturation[0])
+    return region_share - REST_WEIGHT * negatives_share - float(size)  # type: ignore[arg-type]
+
+
+def _size_penalty(hue_span: object, saturation_span: object) -> object:
+    """SIZE_PENALTY times the box's size: hue levels, plus a quarter of the saturation levels."""
+    return SIZE_PENALTY * (hue_span + saturation_span / 4)  # type: ignore[operator]
 
 
 def _cumulative(offset: np.ndarray, s: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -103,7 +126,8 @@ def best_box(
     v0 = np.arange(-(-min_value // VALUE_STEP), _V_BINS)[None, None, None, :]
     region_share = _box_counts(c_region, u0, u1, s0, v0) / len(region_hsv)
     neg_share = _box_counts(c_neg, u0, u1, s0, v0) / len(negatives_hsv)
-    score = region_share - REST_WEIGHT * neg_share
+    size = _size_penalty(u1 - u0, 255 - s0 * SATURATION_STEP)
+    score = region_share - REST_WEIGHT * neg_share - size
     i, j, k, m = np.unravel_index(int(np.argmax(score)), score.shape)
     lo, hi = int(u0.flat[i]), int(u1.flat[j])
     return Box(

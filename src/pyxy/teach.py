@@ -658,7 +658,7 @@ def _narrowed_box(
     if rest <= REST_OK:
         return None
     found = _discriminate.best_box(region_hsv, negatives_hsv, round(dom_h), HUELESS_SATURATION, HUELESS_VALUE)
-    if found.negatives_share >= rest or found.score <= kept - _discriminate.REST_WEIGHT * rest:
+    if found.negatives_share >= rest or found.score <= _discriminate.score(kept, rest, *taught):
         return None
     return found.hue, found.saturation, found.value
 
