@@ -50,6 +50,7 @@ from collections.abc import Sequence
 from types import ModuleType
 from typing import Any, Protocol, runtime_checkable
 
+from pyxy._validate import check_int, check_seconds
 from pyxy.errors import (
     DeviceNotFound,
     DeviceOpenError,
@@ -112,10 +113,9 @@ class Link(Protocol):
 
 
 def _check_read(n: int, timeout: float | None) -> None:
-    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise ParameterError(f"n must be an int >= 1, got {n!r}")
-    if timeout is not None and not timeout >= 0:
-        raise ParameterError(f"timeout must be None or a number >= 0, got {timeout!r}")
+    check_int(n, "n", minimum=1)
+    if timeout is not None:
+        check_seconds(timeout, "timeout", allow_zero=True)
 
 
 # --------------------------------------------------------------------------- in memory
@@ -458,8 +458,7 @@ class I2cLink:
         chunk: int = 32,
         poll_interval: float = 0.001,
     ) -> None:
-        if isinstance(address, bool) or not isinstance(address, int) or not 0x03 <= address <= 0x77:
-            raise ParameterError(f"address must be a 7-bit I2C address 0x03..0x77, got {address!r}")
+        check_int(address, "address (7-bit I2C)", minimum=0x03, maximum=0x77)
         if isinstance(bus, int) or i2c_msg is None:
             smbus2 = require("smbus2")
             self._bus = smbus2.SMBus(bus) if isinstance(bus, int) else bus

@@ -20,8 +20,9 @@ from collections import deque
 from collections.abc import Iterator
 from types import TracebackType
 
+from pyxy._validate import check_int, check_seconds
 from pyxy.devices.links import PIXY_I2C_ADDRESS, I2cLink, Link, SerialLink, SpiLink
-from pyxy.errors import DeviceTimeout, ParameterError
+from pyxy.errors import DeviceTimeout
 from pyxy.protocol import pixy1 as p1
 
 __all__ = ["Pixy1Reader"]
@@ -64,10 +65,8 @@ class Pixy1Reader:
         max_pending: int = 100,
         read_size: int = 4096,
     ) -> None:
-        if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) or not timeout > 0:
-            raise ParameterError(f"timeout must be a number of seconds > 0, got {timeout!r}")
-        if isinstance(max_pending, bool) or not isinstance(max_pending, int) or max_pending < 1:
-            raise ParameterError(f"max_pending must be an int >= 1, got {max_pending!r}")
+        timeout = check_seconds(timeout, "timeout")
+        max_pending = check_int(max_pending, "max_pending", minimum=1)
         self.link = link
         self.wire = wire
         self.decoder = p1.Decoder(wire)  # raises ParameterError for an unknown wire
