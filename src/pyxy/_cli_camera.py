@@ -428,7 +428,7 @@ _ACTIONS: dict[str, Callable[[argparse.Namespace, Console], int]] = {
     summary="a real Pixy or Pixy2 on USB: list, grab, blocks, upload, compare",
     description=(
         "Talk to a Pixy (CMUcam5) or Pixy2 over USB with its own protocol (Chirp, through pyusb: "
-        'pip install "pyxy[usb]"), or over --port PATH to a Chirp byte stream such as '
+        'pip install ".[usb]"), or over --port PATH to a Chirp byte stream such as '
         "'pyxy emulate --protocol chirp --pty'. grab writes the raw Bayer frame (--out, one grey byte a "
         "pixel, blue at even row and column) and/or the frame demosaiced to RGB (--rgb); compare runs "
         "pyxy.firmware's pipeline on the camera's own frame with the camera's own signatures and checks its "

@@ -32,7 +32,7 @@ The spec leaves open whether the Linux reset after claiming (as every
 upstream host does) is needed: ``UsbLink(reset=None)`` follows upstream
 (reset on Linux, and on macOS right after opening), ``reset=False`` skips it.
 
-pyusb is the extra ``usb`` (``pip install "pyxy[usb]"``), which also brings
+pyusb is the extra ``usb`` (``pip install ".[usb]"``), which also brings
 ``libusb-package``, a libusb build for Windows and macOS; when it is there
 its libusb is used, else pyusb finds the system's.
 """
@@ -112,7 +112,7 @@ def _require_usb() -> tuple[ModuleType, ModuleType]:
     except ImportError:
         raise MissingExtraError(
             "USB needs the optional package 'pyusb', which is not installed; "
-            'install it with: pip install "pyxy[usb]"',
+            'install it with: pip install ".[usb]"',
             "usb",
         ) from None
     return core, util
@@ -160,7 +160,7 @@ def _find(backend: Any, find_all: bool, **match: Any) -> Any:
     except core.NoBackendError:
         raise MissingExtraError(
             "no libusb library was found for pyusb; install it (Debian/Ubuntu: sudo apt install libusb-1.0-0) "
-            'or pip install "pyxy[usb]", which brings one for Windows and macOS',
+            'or pip install ".[usb]", which brings one for Windows and macOS',
             "usb",
         ) from None
 
