@@ -24,7 +24,7 @@ from typing import Any, ClassVar, TypeVar
 import numpy as np
 
 from pyxy._validate import check_bool, check_int
-from pyxy.blocks import Block, Blocks
+from pyxy.blocks import BLOCK_DTYPE, Block, Blocks
 from pyxy.errors import ProtocolError
 from pyxy.protocol._common import BlockRows, constructor, new_block_array
 
@@ -465,11 +465,12 @@ class BlocksReply(BlockRows, Reply):
             rows = Blocks(blocks).array  # a BLOCK_DTYPE array (ParameterError for another), read-only
         else:
             rows = Blocks.from_blocks(blocks).array
-        _check_blocks(rows)
+        _wire_rows(rows)
         object.__setattr__(self, "array", rows)
 
     def _payload(self) -> bytes:
-        return b"".join(_block_bytes(i, block) for i, block in enumerate(self.blocks))
+        pack = _WIRE_BLOCK.pack
+        return b"".join([pack(*row) for row in _wire_rows(self.array)])
 
     @classmethod
     def _length_ok(cls, length: int) -> bool:
@@ -482,24 +483,36 @@ class BlocksReply(BlockRows, Reply):
 
 _make_blocks_reply = constructor(BlocksReply)  # BlocksReply(array), faster, unchecked
 _WIRE_BLOCK = struct.Struct("<5HhBB")
-_U16 = ("signature", "x", "y", "width", "height")
+_NAMES = BLOCK_DTYPE.names or ()
+_SIG, _X, _Y, _W, _H, _ANGLE, _INDEX, _AGE = (
+    _NAMES.index(name) for name in ("signature", "x", "y", "width", "height", "angle", "index", "age")
+)
 
 
-def _check_blocks(rows: np.ndarray) -> None:
-    # What one getBlocks reply can carry, checked at once; the first block at fault is named.
+def _wire_rows(rows: np.ndarray) -> list[tuple[int, ...]]:
+    # The blocks as wire tuples (signature, x, y, width, height, angle, index, age), checked: what one
+    # getBlocks reply can carry; the first block at fault is named. A Python loop: a reply holds at
+    # most 18 blocks, for which it is faster than numpy's per-call overhead.
     if len(rows) > MAX_BLOCKS_PER_REPLY:
         raise ProtocolError(f"a getBlocks reply holds at most {MAX_BLOCKS_PER_REPLY} blocks, got {len(rows)}")
-    ok = np.ones(len(rows), bool)
-    for name in _U16:
-        ok &= (rows[name] >= 0) & (rows[name] <= 0xFFFF)
-    angle = rows["angle"]
-    ok &= (angle >= -0x8000) & (angle <= 0x7FFF)
-    ok &= ~((rows["signature"] >= 1) & (rows["signature"] <= 7) & (angle != 0))
-    for name in ("index", "age"):  # -1: unknown, sent as 0
-        ok &= (rows[name] >= -1) & (rows[name] <= 0xFF)
-    if not ok.all():
-        i = int(np.flatnonzero(~ok)[0])
-        _block_bytes(i, Blocks(rows)[i])  # raises, naming the field
+    out: list[tuple[int, ...]] = []
+    for i, row in enumerate(rows.tolist()):
+        signature, x, y, width, height, angle = row[_SIG], row[_X], row[_Y], row[_W], row[_H], row[_ANGLE]
+        index, age = max(row[_INDEX], 0), max(row[_AGE], 0)  # -1: unknown, sent as 0
+        if not (
+            0 <= signature <= 0xFFFF
+            and 0 <= x <= 0xFFFF
+            and 0 <= y <= 0xFFFF
+            and 0 <= width <= 0xFFFF
+            and 0 <= height <= 0xFFFF
+            and -0x8000 <= angle <= 0x7FFF
+            and not (angle and 1 <= signature <= 7)
+            and index <= 0xFF
+            and age <= 0xFF
+        ):
+            _block_bytes(i, Blocks(rows)[i])  # raises, naming the field
+        out.append((signature, x, y, width, height, angle, index, age))
+    return out
 
 
 def _block_bytes(i: int, block: Block) -> bytes:
