@@ -8,7 +8,7 @@ Data flow::
         Pipeline(rules=--rules): Pixy's block rules by default, so no block lies inside
         another, as on the camera (--rules exact: the exact components)
         pixy2:       Tracker(Pipeline).process --> Pixy2Device.new_frame(blocks, image)
-                     (after changeProg("line"): line_features(frame), from pyxy.line)
+                     (after changeProg("line"): Pixy2Device.new_line_frame(frame), Pixy2's line program)
                      a server thread: link --> requests --> replies --> link
         pixy1-*:     Pipeline.process --> Pixy1Streamer.send_frame (as many blocks as the
                      baud rate carries per frame) and the host's commands read back
@@ -43,11 +43,9 @@ from pyxy.devices.emulator import (
     Pixy1Streamer,
     Pixy2Device,
     Pixy2Server,
-    line_features,
 )
 from pyxy.devices.links import FdLink, Link, SerialLink
 from pyxy.protocol.pixy1 import Wire
-from pyxy.protocol.pixy2 import LineMode
 
 __all__ = ["emulate_verb"]
 
@@ -225,8 +223,7 @@ def emulate_verb(args: argparse.Namespace, console: Console) -> int:
             if device is not None:
                 rgb = frame[..., ::-1] if frames.channels == "bgr" else frame
                 if device.program == "line_tracking":
-                    white = bool(device.line_mode & LineMode.LINE_MODE_WHITE_LINE)
-                    device.new_frame([], image=rgb, features=line_features(rgb, white_line=white))
+                    device.new_line_frame(rgb)  # Pixy2's line program, pyxy.line.pixy2
                 else:
                     device.new_frame(tracker.process(frame), image=rgb)
             else:

@@ -35,6 +35,7 @@ import numpy as np
 
 from pyxy.blocks import Block, Blocks
 from pyxy.devices.links import Link
+from pyxy.line.pixy2 import LineFeatures, LineTracker
 from pyxy.protocol import pixy1 as p1
 from pyxy.protocol import pixy2 as p2
 
@@ -118,6 +119,10 @@ class Pixy2Device:
     ----------
     lamp, led, servos, brightness, program, line_mode, next_turn, default_turn, vector:
         What the host set last.
+    line:
+        Pixy2's line program (:class:`pyxy.line.pixy2.LineTracker`): :meth:`new_line_frame`
+        feeds it, the line requests (getFeatures, setMode, setNextTurn, setDefaultTurn,
+        setVector, reverseVector) reach it, and changeProg into line tracking reopens it.
     """
 
     def __init__(
@@ -142,11 +147,13 @@ class Pixy2Device:
         self.next_turn = 0
         self.default_turn = 0
         self.vector: int | None = None
-        self._lock = threading.Lock()
+        self.line = LineTracker()
+        self._clock0 = time.monotonic()
+        self._lock = threading.RLock()  # new_line_frame tracks and stores a frame as one step
         self._frame = 0  # number of the latest frame (0: none yet)
         self._blocks: list[Block] = []
         self._image: np.ndarray | None = None
-        self._features = p2.FeaturesReply()
+        self._features: p2.FeaturesReply | LineFeatures = p2.FeaturesReply()
         self._features_frame = 0  # number of the latest frame with line features
         self._blocks_served = 0  # frame number the last getBlocks answered
         self._features_served = 0
@@ -157,7 +164,7 @@ class Pixy2Device:
         self,
         blocks: Blocks | Iterable[Block],
         image: np.ndarray | None = None,
-        features: p2.FeaturesReply | None = None,
+        features: p2.FeaturesReply | LineFeatures | None = None,
     ) -> None:
         """A new frame is ready: its blocks (with index and age), its RGB image (for getRGB), its line features.
 
@@ -178,6 +185,16 @@ class Pixy2Device:
                 self._features = features
                 self._features_frame = self._frame
 
+    def new_line_frame(self, image: np.ndarray, t: float | None = None) -> LineFeatures:
+        """A new frame for the line program (RGB): tracked between requests, then served as :meth:`new_frame`.
+
+        ``t`` is the frame's time in seconds (default: since the device was made).
+        """
+        with self._lock:  # a request never sees the tracker a frame ahead of the features it serves
+            features = self.line.process(image, t=time.monotonic() - self._clock0 if t is None else t)
+            self.new_frame([], image=image, features=features)
+        return features
+
     def handle(self, request: p2.Packet) -> p2.Reply | None:
         """The reply to one request; ``None`` for a packet a host would not send (a reply)."""
         if not isinstance(request, p2.Request):
@@ -191,6 +208,8 @@ class Pixy2Device:
                     self._changing -= 1
                     return self._while_changing(request)
                 self.program, self._next_program = self._next_program, None  # it runs from this request on
+                if self.program == "line_tracking":
+                    self.line.reopen()  # line_open: trackers, counters, the primary state
             return self._answer(request)
 
     def _change_prog(self, request: p2.ChangeProg) -> p2.Reply:
@@ -238,17 +257,24 @@ class Pixy2Device:
         elif isinstance(request, p2.ChangeProg):
             return self._change_prog(request)
         elif isinstance(request, p2.GetFeatures):
-            return self._get_features()
+            return self._get_features(request)
         elif isinstance(request, p2.SetMode):
             self.line_mode = request.mode
+            self.line.set_mode(request.mode)
         elif isinstance(request, p2.SetNextTurn):
             self.next_turn = request.angle
+            self.line.set_next_turn(request.angle)
         elif isinstance(request, p2.SetDefaultTurn):
             self.default_turn = request.angle
+            self.line.set_default_turn(request.angle)
         elif isinstance(request, p2.SetVector):
             self.vector = request.index
+            self.line.set_vector(request.index)
         elif isinstance(request, p2.ReverseVector):
-            if not self._features.vectors:
+            if isinstance(self._features, LineFeatures):
+                if not self.line.reverse_vector():  # the primary vector is not active: the setter's result is -1
+                    return p2.ResultReply(-1)
+            elif not self._features.vectors:
                 return p2.ErrorReply(p2.ErrorCode.SER_ERROR_GENERAL)
         elif isinstance(request, p2.GetRGB):
             return self._get_rgb(request)
@@ -270,14 +296,17 @@ class Pixy2Device:
         chosen = [replace(b, angle=0) if b.angle and b.signature <= p1.MAX_NORMAL_SIGNATURE else b for b in chosen]
         return p2.BlocksReply.from_blocks(chosen)  # type: ignore[no-any-return]
 
-    def _get_features(self) -> p2.Reply:
+    def _get_features(self, request: p2.GetFeatures) -> p2.Reply:
         if self.program != "line_tracking":
             return p2.ErrorReply(p2.ErrorCode.SER_ERROR_TYPE_UNSUPPORTED)
         if self._features_frame == self._features_served:
             self.stats.busy += 1
             return p2.ErrorReply(p2.ErrorCode.SER_ERROR_BUSY)
         self._features_served = self._features_frame
-        return self._features
+        features = self._features
+        if isinstance(features, LineFeatures):  # the line program's reply to this request and feature map
+            return features.reply(0 if request.request == 0 else 1, request.features)
+        return features
 
     def _get_rgb(self, request: p2.GetRGB) -> p2.Reply:
         image = self._image
