@@ -27,8 +27,9 @@ a 636x104 plane (target 1 ms, 237 µs on a photograph); the whole tracker
 takes 0.7-1.0 ms a frame on a Y junction, a line with a barcode and a
 curve, well inside the camera's 16.4 ms, so the later stages stay in plain
 Python (they handle tens of points). A photograph as a green plane (36
-lines, 17 intersections) takes 24 ms: the node-pair pass of the nadirs is
-quadratic in the lines.
+lines, 17 intersections, 5,600 edges) takes 13 ms, mostly the nadirs' axis
+scans and the tracker costs, which grow with the lines (24 ms before the
+nadirs' node-pair pass was vectorised).
 """
 
 from __future__ import annotations
