@@ -88,8 +88,10 @@ def load() -> str:
         return "load average unknown"
 
 
-def random_block(rng: random.Random, colour_code_share: float) -> Block:
-    x, y, w, h = rng.randint(0, 319), rng.randint(0, 199), rng.randint(1, 320), rng.randint(1, 200)
+def random_block(rng: random.Random, colour_code_share: float, frame: tuple[int, int] = (320, 200)) -> Block:
+    """A block the decoders accept: inside ``frame`` (Pixy 1: 320x200; Pixy2: 316x208)."""
+    width, height = frame
+    x, y, w, h = rng.randint(0, width - 1), rng.randint(0, height - 1), rng.randint(1, width), rng.randint(1, height)
     if rng.random() < colour_code_share:
         digits = "".join(str(rng.randint(1, 7)) for _ in range(rng.randint(2, 4)))
         return Block(int(digits, 8), x, y, w, h, angle=rng.randint(-180, 180))
@@ -161,7 +163,7 @@ def pixy2_stream(shape: str, size: int, seed: int) -> Stream:
         count = {"1 block": 1, "1-8 blocks": rng.randint(1, 8), "18 blocks": 18}[shape]
         reply = [
             Block(b.signature, b.x, b.y, b.width, b.height, b.angle, index=rng.randint(0, 255), age=rng.randint(0, 255))
-            for b in (random_block(rng, 0.25) for _ in range(count))
+            for b in (random_block(rng, 0.25, (316, 208)) for _ in range(count))
         ]
         data = pixy2.encode(pixy2.BlocksReply.from_blocks(reply))
         offsets.append(total)
