@@ -100,9 +100,9 @@ def test_truncated_file(tmp_path: Path) -> None:
         (b'{"format": "pyxy-signatures", "version": "1", "signatures": []}', '"version" must be'),
         (b'{"format": "pyxy-signatures", "version": 1, "signatures": {}}', '"signatures" must be a list'),
         (b'{"format": "pyxy-signatures", "version": 1, "signatures": [{"slot": 8, "hue": [1, 2], '
-         b'"saturation": [1, 2]}]}', r'signatures\[0\]: "slot" must be an integer 1..7'),
+         b'"saturation": [1, 2]}]}', r'signatures\[0\]: "slot" must be in 1..7'),
         (b'{"format": "pyxy-signatures", "version": 1, "signatures": [{"slot": 1, "hue": [1, 300], '
-         b'"saturation": [1, 2]}]}', r"signatures\[0\] \(slot 1\): hue levels must be in 0..255"),
+         b'"saturation": [1, 2]}]}', r"signatures\[0\] \(slot 1\): hue hi must be in 0..255"),
         (b'{"format": "pyxy-signatures", "version": 1, "signatures": [{"slot": 1, "hue": [1, 2]}]}',
          "missing field 'saturation'"),
         (b'{"format": "pyxy-signatures", "version": 1, "signatures": [{"slot": 1, "hue": [1, 2], '

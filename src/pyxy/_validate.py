@@ -23,7 +23,9 @@ the C kernel, whose field is 16 bits).
 
 from __future__ import annotations
 
-from typing import Any, Literal, cast, overload
+import math
+from collections.abc import Sequence
+from typing import Any, Literal, TypeVar, cast, overload
 
 import numpy as np
 
@@ -33,6 +35,8 @@ from pyxy.errors import FrameError, FrameTypeError, ParameterError, ParameterTyp
 MAX_SIDE = 0xFFFF
 #: Largest count or area: what an int32 holds, so every kernel (numba int64, C uint32 and size_t) holds it too.
 MAX_INT = 2**31 - 1
+
+_Choice = TypeVar("_Choice", bound=str)
 
 
 def describe(value: Any) -> str:
@@ -144,6 +148,158 @@ def check_bool(value: Any, name: str, *, error: type[PyxyError] | None = None) -
     if not isinstance(value, (bool, np.bool_)):
         raise (error or ParameterTypeError)(f"{name} must be True or False, got {describe(value)}")
     return bool(value)
+
+
+def _real_bounds(minimum: float | None, maximum: float | None, positive: bool) -> str:
+    """The bounds of :func:`check_real` in words: ``" > 0"``, ``" in [0, 1]"``, ``" in (0, 11]"``."""
+    if positive and maximum is not None:
+        return f" in (0, {maximum:g}]"
+    if minimum is not None and maximum is not None:
+        return f" in [{minimum:g}, {maximum:g}]"
+    if positive:
+        return " > 0"
+    if minimum is not None:
+        return f" >= {minimum:g}"
+    if maximum is not None:
+        return f" <= {maximum:g}"
+    return ""
+
+
+@overload
+def check_real(
+    value: Any,
+    name: str,
+    *,
+    minimum: float | None = ...,
+    maximum: float | None = ...,
+    positive: bool = ...,
+    finite: bool = ...,
+    allow_none: Literal[False] = ...,
+    error: type[PyxyError] | None = ...,
+) -> float: ...
+
+
+@overload
+def check_real(
+    value: Any,
+    name: str,
+    *,
+    minimum: float | None = ...,
+    maximum: float | None = ...,
+    positive: bool = ...,
+    finite: bool = ...,
+    allow_none: bool,
+    error: type[PyxyError] | None = ...,
+) -> float | None: ...
+
+
+def check_real(
+    value: Any,
+    name: str,
+    *,
+    minimum: float | None = None,
+    maximum: float | None = None,
+    positive: bool = False,
+    finite: bool = True,
+    allow_none: bool = False,
+    error: type[PyxyError] | None = None,
+) -> float | None:
+    """Return ``value`` as a ``float`` in ``minimum..maximum`` (both inclusive, either optional); bools are refused.
+
+    ``positive`` refuses 0 and below (``(0, maximum]``). NaN is always
+    refused; infinity only while ``finite`` (pass ``finite=False`` for "wait
+    forever"). ``allow_none`` passes ``None`` through. An integer too large
+    for a float is out of range, not an ``OverflowError``. The error is a
+    :class:`~pyxy.errors.ParameterTypeError` for a value that is no number
+    and a :class:`~pyxy.errors.ParameterError` for one out of range, unless
+    ``error`` names the class for both.
+
+    Examples
+    --------
+    >>> check_real(np.float32(0.5), "gain", minimum=0, maximum=1)
+    0.5
+    >>> check_real(0, "range", positive=True, maximum=11)
+    Traceback (most recent call last):
+    ...
+    pyxy.errors.ParameterError: range must be a finite number in (0, 11], got 0
+    """
+    if value is None and allow_none:
+        return None
+    bounds = _real_bounds(minimum, maximum, positive)
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        kind = "a number or None" if allow_none else "a number"
+        raise (error or ParameterTypeError)(f"{name} must be {kind}{bounds}, got {describe(value)}")
+    try:
+        number = float(value)
+    except OverflowError:  # an int past float64: out of every finite range
+        number = math.inf if value > 0 else -math.inf
+    wrong = (
+        math.isnan(number)
+        or (finite and math.isinf(number))
+        or (positive and not number > 0)
+        or (minimum is not None and not number >= minimum)
+        or (maximum is not None and not number <= maximum)
+    )
+    if wrong:
+        shown = repr(value) if len(repr(value)) <= 60 else repr(value)[:57] + "..."
+        kind = "a finite number" if finite else "a number"
+        raise (error or ParameterError)(f"{name} must be {kind}{bounds}, got {shown}")
+    return number
+
+
+def check_choice(value: Any, name: str, choices: Sequence[_Choice], *, error: type[PyxyError] | None = None) -> _Choice:
+    """Return ``value`` if it is one of the strings ``choices`` (a ``Literal`` parameter's values).
+
+    The error is a :class:`~pyxy.errors.ParameterTypeError` for a value that
+    is no string and a :class:`~pyxy.errors.ParameterError` for another
+    string, unless ``error`` names the class for both.
+
+    Examples
+    --------
+    >>> check_choice("bgr", "channels", ("rgb", "bgr"))
+    'bgr'
+    >>> check_choice("hsv", "channels", ("rgb", "bgr"))
+    Traceback (most recent call last):
+    ...
+    pyxy.errors.ParameterError: channels must be one of 'rgb', 'bgr', got 'hsv'
+    """
+    shown = ", ".join(map(repr, choices))
+    if not isinstance(value, str):
+        raise (error or ParameterTypeError)(f"{name} must be one of {shown}, got {describe(value)}")
+    if value not in choices:
+        raise (error or ParameterError)(f"{name} must be one of {shown}, got {value!r}")
+    return cast(_Choice, value)
+
+
+def check_ints(
+    value: Any,
+    name: str,
+    *,
+    length: int,
+    minimum: int,
+    maximum: int = MAX_INT,
+    parts: Sequence[str] | None = None,
+    error: type[PyxyError] | None = None,
+) -> tuple[int, ...]:
+    """Return ``value``, a sequence of ``length`` integers, as a tuple of ints in ``minimum..maximum``.
+
+    A string, a set or a mapping is refused (no order, or not numbers);
+    ``parts`` names the items in errors (``("x", "y")``: "point y must
+    be ..."), otherwise ``name[i]``. Each item goes through :func:`check_int`.
+
+    Examples
+    --------
+    >>> check_ints([3, np.int16(4)], "point", length=2, minimum=0, parts=("x", "y"))
+    (3, 4)
+    """
+    ordered = isinstance(value, (Sequence, np.ndarray)) and not isinstance(value, (str, bytes, bytearray))
+    if not ordered or len(value) != length:
+        raise (error or ParameterError)(f"{name} must be a sequence of {length} integers, got {describe(value)}")
+    labels = [f"{name} {part}" for part in parts] if parts else [f"{name}[{i}]" for i in range(length)]
+    return tuple(
+        check_int(item, label, minimum=minimum, maximum=maximum, error=error)
+        for item, label in zip(value, labels, strict=True)
+    )
 
 
 def check_frame_size(frame_size: object, name: str = "frame_size") -> tuple[int, int]:

@@ -40,7 +40,7 @@ from typing import Any
 import numpy as np
 
 from pyxy._atomic import write_atomic
-from pyxy._validate import describe
+from pyxy._validate import check_bool, check_int, check_real, describe
 from pyxy.errors import SignatureError
 
 __all__ = [
@@ -96,14 +96,11 @@ def _level_pair(value: Any, name: str) -> tuple[int, int]:
     ordered = isinstance(value, (Sequence, np.ndarray)) and not isinstance(value, (str, bytes, bytearray))
     if not ordered or len(value) != 2:
         raise SignatureError(f"{name} must be a pair (lo, hi) of levels 0..255, got {_show(value)}")
-    pair = []
-    for item in value:
-        if isinstance(item, bool) or not isinstance(item, (int, np.integer)):
-            raise SignatureError(f"{name} levels must be integers 0..255, got {_show(value)}")
-        if not 0 <= item <= 255:
-            raise SignatureError(f"{name} levels must be in 0..255, got {_show(value)}")
-        pair.append(int(item))
-    return pair[0], pair[1]
+    lo, hi = (
+        check_int(item, f"{name} {end}", minimum=0, maximum=255, error=SignatureError)
+        for item, end in zip(value, ("lo", "hi"), strict=True)
+    )
+    return lo, hi
 
 
 @dataclass(frozen=True, slots=True)
@@ -151,15 +148,10 @@ class Signature:
                 raise SignatureError(f"{name} must have lo <= hi (only hue wraps), got ({lo}, {hi})")
         if not isinstance(self.label, str):
             raise SignatureError(f"label must be a string, got {_show(self.label)}")
-        scale = self.range
-        if isinstance(scale, bool) or not isinstance(scale, (int, float, np.integer, np.floating)):
-            raise SignatureError(f"range must be a number > 0, got {_show(scale)}")
-        if not 0 < scale <= MAX_RANGE:  # false for NaN too; no float() of a huge integer
-            raise SignatureError(f"range must be a finite number in (0, {MAX_RANGE:g}], got {_show(scale)}")
-        if not isinstance(self.color_code, (bool, np.bool_)):
-            raise SignatureError(f"color_code must be True or False, got {_show(self.color_code)}")
-        object.__setattr__(self, "range", float(scale))
-        object.__setattr__(self, "color_code", bool(self.color_code))
+        scale = check_real(self.range, "range", positive=True, maximum=MAX_RANGE, error=SignatureError)
+        color_code = check_bool(self.color_code, "color_code", error=SignatureError)
+        object.__setattr__(self, "range", scale)
+        object.__setattr__(self, "color_code", color_code)
         object.__setattr__(self, "hue", hue)
         object.__setattr__(self, "saturation", saturation)
         object.__setattr__(self, "value", value)
@@ -211,9 +203,7 @@ class Signature:
 
 
 def _check_slot(slot: Any) -> int:
-    if isinstance(slot, bool) or not isinstance(slot, (int, np.integer)) or not 1 <= slot <= MAX_SIGNATURES:
-        raise SignatureError(f"signature slot must be an integer 1..{MAX_SIGNATURES}, got {_show(slot)}")
-    return int(slot)
+    return check_int(slot, "signature slot", minimum=1, maximum=MAX_SIGNATURES, error=SignatureError)
 
 
 class SignatureSet(MutableMapping[int, Signature]):
@@ -381,9 +371,7 @@ class SignatureSet(MutableMapping[int, Signature]):
             )
         if obj.get("format") != SIGNATURE_FORMAT:
             raise SignatureError(f'{source}: "format" must be "{SIGNATURE_FORMAT}", got {_show(obj.get("format"))}')
-        version = obj.get("version")
-        if isinstance(version, bool) or not isinstance(version, int) or version < 1:
-            raise SignatureError(f'{source}: "version" must be a positive integer, got {_show(version)}')
+        version = check_int(obj.get("version"), f'{source}: "version"', minimum=1, error=SignatureError)
         if version > SIGNATURE_FORMAT_VERSION:
             raise SignatureError(
                 f"{source}: signature file version {version} is newer than this pyxy reads "
@@ -406,14 +394,10 @@ class SignatureSet(MutableMapping[int, Signature]):
             for key in ("slot", "hue", "saturation"):
                 if key not in entry:
                     raise SignatureError(f"{where}: missing field {key!r}")
-            slot = entry["slot"]
-            if isinstance(slot, bool) or not isinstance(slot, int) or not 1 <= slot <= MAX_SIGNATURES:
-                raise SignatureError(f'{where}: "slot" must be an integer 1..{MAX_SIGNATURES}, got {_show(slot)}')
+            slot = check_int(entry["slot"], f'{where}: "slot"', minimum=1, maximum=MAX_SIGNATURES, error=SignatureError)
             if slot in sigs:
                 raise SignatureError(f"{where}: slot {slot} appears twice")
-            enabled = entry.get("enabled", True)
-            if not isinstance(enabled, bool):
-                raise SignatureError(f'{where}: "enabled" must be true or false, got {_show(enabled)}')
+            enabled = check_bool(entry.get("enabled", True), f'{where}: "enabled"', error=SignatureError)
             try:
                 sigs[slot] = Signature(
                     hue=entry["hue"],
