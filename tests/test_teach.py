@@ -419,8 +419,8 @@ def test_bad_arguments_raise_parameter_error(kwargs: dict[str, object], needle: 
     ("kwargs", "needle"),
     [
         ({"roi": "0,0,5,5"}, "roi must be"),
-        ({"roi": (0, 0, 5.0, 5)}, "integers"),
-        ({"roi": (0, 0, True, 5)}, "integers"),
+        ({"roi": (0, 0, 5.0, 5)}, "roi width must be an integer"),
+        ({"roi": (0, 0, True, 5)}, "roi width must be an integer"),
         ({"point": 3}, "point must be"),
         ({"mask": [[True]]}, "mask must be a numpy array"),
         ({"mask": np.ones((40, 60), np.uint8)}, "dtype bool"),

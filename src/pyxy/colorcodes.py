@@ -52,13 +52,12 @@ import numpy as np
 
 from pyxy._kernels import colorcodes as _kc
 from pyxy._kernels.blobs import RAW_BLOB_DTYPE
-from pyxy._validate import MAX_SIDE, check_int
-from pyxy.errors import ParameterError
+from pyxy._validate import MAX_SIDE, check_choice, check_int
 
 __all__ = ["COLOR_CODE_MODES", "MAX_MEMBERS", "ColorCodeMode", "combine_color_codes", "octal_code"]
 
 ColorCodeMode = Literal["disabled", "enabled", "only", "mixed"]
-COLOR_CODE_MODES: tuple[str, ...] = ("disabled", "enabled", "only", "mixed")
+COLOR_CODE_MODES: tuple[ColorCodeMode, ...] = ("disabled", "enabled", "only", "mixed")
 #: At most this many members make a code (Pixy's MAX_COLOR_CODE_MODELS).
 MAX_MEMBERS = 5
 #: Members whose box area differs from the group's median by more than this factor are dropped.
@@ -174,8 +173,7 @@ def combine_color_codes(
     numpy.ndarray
         Blob records: the plain blocks the mode keeps, then the code blocks.
     """
-    if not isinstance(mode, str) or mode not in COLOR_CODE_MODES:
-        raise ParameterError(f"mode must be one of {', '.join(map(repr, COLOR_CODE_MODES))}, got {mode!r}")
+    mode = check_choice(mode, "mode", COLOR_CODE_MODES)
     distance = check_int(distance, "distance", minimum=0, maximum=MAX_SIDE)
     if mode == "disabled" or len(raw) == 0:
         return raw

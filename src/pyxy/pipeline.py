@@ -34,11 +34,11 @@ from pyxy import _backend
 from pyxy._kernels import blobs as _kb
 from pyxy._kernels import select as _ks
 from pyxy._kernels.blobs import MAX_FRAME_SIDE, RAW_BLOB_DTYPE
-from pyxy._validate import MAX_SIDE, check_channels, check_frame, check_int, describe
+from pyxy._validate import MAX_SIDE, check_bool, check_channels, check_choice, check_frame, check_int, describe
 from pyxy.blocks import BLOCK_DTYPE, Blocks
 from pyxy.color import Channels, ColourTable, colour_table
 from pyxy.colorcodes import COLOR_CODE_MODES, ColorCodeMode, combine_color_codes
-from pyxy.errors import FrameError, ParameterError, ParameterTypeError
+from pyxy.errors import FrameError, ParameterError
 from pyxy.rules import BlockRules, Rules, check_rules
 from pyxy.signatures import SignatureSet, as_signature_set
 
@@ -59,10 +59,9 @@ def select_blocks(
     """
     max_blocks = check_int(max_blocks, "max_blocks", minimum=0, allow_none=True)
     cap = check_int(max_blocks_per_signature, "max_blocks_per_signature", minimum=0, allow_none=True)
-    if not isinstance(orientation, (bool, np.bool_)):
-        raise ParameterTypeError(f"orientation must be True or False, got {describe(orientation)}")
+    orientation = check_bool(orientation, "orientation")
     return _selected(
-        np.ascontiguousarray(raw, dtype=RAW_BLOB_DTYPE), max_blocks, -1 if cap is None else cap, bool(orientation)
+        np.ascontiguousarray(raw, dtype=RAW_BLOB_DTYPE), max_blocks, -1 if cap is None else cap, orientation
     )
 
 
@@ -226,17 +225,11 @@ class Pipeline:
         self._max_blocks = check_int(max_blocks, "max_blocks", minimum=0, allow_none=True)
         self._max_per_sig = check_int(max_blocks_per_signature, "max_blocks_per_signature", minimum=0, allow_none=True)
         self._signature_cap = -1 if self._max_per_sig is None else self._max_per_sig  # the selection kernel's "no cap"
-        if not isinstance(color_codes, str) or color_codes not in COLOR_CODE_MODES:
-            raise ParameterError(
-                f"color_codes must be one of {', '.join(map(repr, COLOR_CODE_MODES))}, got {color_codes!r}"
-            )
-        self._cc_mode: ColorCodeMode = color_codes
+        self._cc_mode: ColorCodeMode = check_choice(color_codes, "color_codes", COLOR_CODE_MODES)
         self._cc_distance = check_int(color_code_distance, "color_code_distance", minimum=0, maximum=MAX_SIDE)
         self._roi = _check_roi(roi)
         self._threads = check_int(threads, "threads", minimum=1, maximum=256)
-        if not isinstance(orientation, (bool, np.bool_)):
-            raise ParameterTypeError(f"orientation must be True or False, got {describe(orientation)}")
-        self._orientation = bool(orientation)
+        self._orientation = check_bool(orientation, "orientation")
         self._rules: Rules = check_rules(rules)
         self._block_rules = (
             BlockRules(

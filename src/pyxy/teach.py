@@ -108,7 +108,7 @@ from typing import Any, Literal, overload
 import numpy as np
 
 from pyxy import _discriminate
-from pyxy._validate import MAX_INT, check_channels, check_frame, describe
+from pyxy._validate import MAX_INT, check_bool, check_channels, check_frame, check_int, check_real, describe
 from pyxy.color import Channels, hsv_full
 from pyxy.errors import ParameterError, ParameterTypeError, TeachError, TeachWarning
 from pyxy.signatures import MAX_RANGE, Signature, SignatureSet
@@ -182,14 +182,11 @@ def _int_tuple(value: Any, n: int, name: str, form: str) -> tuple[int, ...]:
         raise ParameterTypeError(f"{name} must be {form} ({n} integers), got {describe(value)}")
     if len(value) != n:
         raise ParameterError(f"{name} must be {form} ({n} integers), got {describe(value)}")
-    items = []
-    for item in value:
-        if isinstance(item, (bool, np.bool_)) or not isinstance(item, (int, np.integer)):
-            raise ParameterTypeError(f"{name} must be {form} of integers, got {describe(value)}")
-        if not -MAX_INT <= int(item) <= MAX_INT:
-            raise ParameterError(f"{name} must be {form} of integers in -{MAX_INT}..{MAX_INT}, got {describe(value)}")
-        items.append(int(item))
-    return tuple(items)
+    parts = form.strip("()").split(", ")
+    return tuple(
+        check_int(item, f"{name} {part}", minimum=-MAX_INT, maximum=MAX_INT)
+        for item, part in zip(value, parts, strict=True)
+    )
 
 
 def _roi_region(shape: tuple[int, int], roi: Any) -> np.ndarray:
@@ -574,15 +571,11 @@ def teach(
     >>> sig.wraps, sig.value
     (True, (30, 255))
     """
-    if isinstance(range, (bool, np.bool_)) or not isinstance(range, (int, float, np.integer, np.floating)):
-        raise ParameterTypeError(f"range must be a number > 0, got {describe(range)}")
-    if not (math.isfinite(range) and 0 < range <= MAX_RANGE):
-        raise ParameterError(f"range must be a finite number in (0, {MAX_RANGE:g}], got {range!r}")
+    range = check_real(range, "range", positive=True, maximum=MAX_RANGE)
     if not isinstance(label, str):
         raise ParameterTypeError(f"label must be a string, got {describe(label)}")
-    for name, flag in (("discriminate", discriminate), ("report", report)):
-        if not isinstance(flag, (bool, np.bool_)):
-            raise ParameterTypeError(f"{name} must be True or False, got {describe(flag)}")
+    discriminate = check_bool(discriminate, "discriminate")
+    report = check_bool(report, "report")
     region = sample_region(image, roi=roi, mask=mask, point=point, channels=channels)
     frame = check_frame(image, "image")
     rgb = frame[region] if channels == "rgb" else frame[region][:, ::-1]

@@ -98,7 +98,7 @@ from typing import Any
 import numpy as np
 
 from pyxy._assignment import _gated_assignment, linear_sum_assignment
-from pyxy._validate import MAX_SIDE, check_int, describe
+from pyxy._validate import MAX_SIDE, check_int, check_real, describe
 from pyxy.blocks import BLOCK_DTYPE, Block, Blocks
 from pyxy.errors import ParameterError, ParameterTypeError, SignatureError
 from pyxy.pipeline import Pipeline
@@ -268,16 +268,6 @@ class _State:
         self.merged = False
 
 
-def _check_real(value: Any, name: str, *, positive: bool) -> float:
-    """Return ``value`` as a finite float, > 0 if ``positive`` else >= 0 (bools refused)."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ParameterTypeError(f"{name} must be a number, got {describe(value)}")
-    number = float(value)
-    if not math.isfinite(number) or number < 0 or (positive and number == 0):
-        raise ParameterError(f"{name} must be a finite number {'> 0' if positive else '>= 0'}, got {value!r}")
-    return number
-
-
 def _check_frame_size(value: Any) -> tuple[int, int]:
     if not isinstance(value, (tuple, list)) or len(value) != 2:
         raise ParameterTypeError(f"frame_size must be a (width, height) pair of integers, got {describe(value)}")
@@ -355,10 +345,10 @@ class Tracker:
             except SignatureError as exc:
                 message = f"pipeline_or_signatures must be a pyxy.Pipeline, None or signatures; {exc}"
                 raise SignatureError(message) from None
-        self._max_distance = None if max_distance is None else _check_real(max_distance, "max_distance", positive=True)
+        self._max_distance = check_real(max_distance, "max_distance", positive=True, allow_none=True)
         self._max_age = check_int(max_age, "max_age", minimum=1)
         self._lost_after = check_int(lost_after, "lost_after", minimum=0)
-        self._size_weight = _check_real(size_weight, "size_weight", positive=False)
+        self._size_weight = check_real(size_weight, "size_weight", minimum=0)
         self._frame_size = _check_frame_size(frame_size)
         self._update_frame_size = self._frame_size
         self.reset()
