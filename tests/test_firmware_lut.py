@@ -56,7 +56,7 @@ def test_signature_collections():
     assert sigs[1] == RED
     assert not sigs[0].is_set
     assert as_signature_tuple([ORANGE, None, BLUE])[2] == BLUE
-    with pytest.raises(SignatureError, match=r"slots are 1\.\.7"):
+    with pytest.raises(SignatureError, match=r"slot must be in 1\.\.7"):
         as_signature_tuple({8: RED})
     with pytest.raises(SignatureError, match="at most 7"):
         as_signature_tuple([RED] * 8)

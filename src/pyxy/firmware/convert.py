@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pyxy._validate import describe
+from pyxy._validate import check_int, describe
 from pyxy.errors import ParameterTypeError, SignatureError
 from pyxy.firmware._cmath import c_div
 from pyxy.firmware.lut import build_lut, lut_index
@@ -64,9 +64,7 @@ def _check_params(params: Params | None) -> Params:
 
 
 def _check_slot(slot: int) -> int:
-    if isinstance(slot, bool) or not isinstance(slot, (int, np.integer)) or not 1 <= slot <= CL_NUM_SIGNATURES:
-        raise SignatureError(f"slot must be 1..7, got {describe(slot)}")
-    return int(slot)
+    return check_int(slot, "slot", minimum=1, maximum=CL_NUM_SIGNATURES, error=SignatureError)
 
 
 def firmware_accepts(

@@ -49,7 +49,7 @@ from typing import Any
 import numpy as np
 
 from pyxy._atomic import write_atomic
-from pyxy._validate import describe
+from pyxy._validate import check_int, describe
 from pyxy.errors import ParameterError, PrmError, SignatureError
 from pyxy.firmware.signature import (
     CL_NUM_SIGNATURES,
@@ -317,8 +317,7 @@ def _labels_tuple(labels: Any) -> tuple[str, ...]:
     else:
         raise SignatureError(f"labels must be a mapping {{slot: str}} or a sequence of str, got {describe(labels)}")
     for slot, label in items:
-        if isinstance(slot, bool) or not isinstance(slot, (int, np.integer)) or not 1 <= slot <= CL_NUM_SIGNATURES:
-            raise SignatureError(f"labels: slots are 1..7, got {describe(slot)}")
+        slot = check_int(slot, "labels: slot", minimum=1, maximum=CL_NUM_SIGNATURES, error=SignatureError)
         if label is None:
             continue
         if not isinstance(label, str):

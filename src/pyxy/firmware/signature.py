@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from pyxy._validate import describe
+from pyxy._validate import check_int, check_real, describe
 from pyxy.errors import ParameterError, ParameterTypeError, SignatureError
 
 __all__ = [
@@ -76,7 +76,6 @@ SIGNATURE_STRUCT_SIZE = 32
 
 _STRUCT = struct.Struct("<6i2I")
 _INT32 = (-(2**31), 2**31 - 1)
-_FLOAT32_MAX = float(np.finfo(np.float32).max)
 _UINT32 = (0, 2**32 - 1)
 
 
@@ -90,14 +89,8 @@ class ColorCodeMode(IntEnum):
 
 
 def _check_field(value: Any, name: str, bounds: tuple[int, int]) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise SignatureError(f"{name} must be an integer, got {describe(value)}")
-    number = int(value)
-    if not bounds[0] <= number <= bounds[1]:
-        raise SignatureError(
-            f"{name} must fit a {'u' if bounds[0] == 0 else ''}int32 ({bounds[0]}..{bounds[1]}), got {number}"
-        )
-    return number
+    width = f"{'u' if bounds[0] == 0 else ''}int32"
+    return check_int(value, f"{name} (a {width})", minimum=bounds[0], maximum=bounds[1], error=SignatureError)
 
 
 @dataclass(frozen=True, slots=True)
@@ -178,20 +171,9 @@ class FirmwareSignature:
 
 
 def _float32(value: Any, name: str, low: float, high: float) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ParameterTypeError(f"{name} must be a number, got {describe(value)}")
-    # Checked before the cast: a value beyond float32 would overflow to inf with numpy's RuntimeWarning.
-    try:
-        wide = float(value)
-    except OverflowError:  # an int past float64
-        wide = math.inf
-    if not (math.isfinite(wide) and abs(wide) <= _FLOAT32_MAX):
-        shown = (
-            f"{wide:g}"
-            if not math.isinf(wide) or isinstance(value, (float, np.floating))
-            else "an integer too large for a float"
-        )
-        raise ParameterError(f"{name} must be a finite number in [{low:g}, {high:g}], got {shown}")
+    # Checked before the cast (the bounds lie well inside float32): a value beyond
+    # float32 would overflow to inf with numpy's RuntimeWarning.
+    wide = check_real(value, name, minimum=low, maximum=high)
     stored = float(np.float32(wide))
     if not (math.isfinite(stored) and low <= stored <= high):
         raise ParameterError(f"{name} must be a finite number in [{low:g}, {high:g}], got {value!r}")
@@ -199,12 +181,7 @@ def _float32(value: Any, name: str, low: float, high: float) -> float:
 
 
 def _integer(value: Any, name: str, low: int, high: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise ParameterTypeError(f"{name} must be an integer, got {describe(value)}")
-    number = int(value)
-    if not low <= number <= high:
-        raise ParameterError(f"{name} must be in {low}..{high}, got {number}")
-    return number
+    return check_int(value, name, minimum=low, maximum=high)
 
 
 #: Largest "Signature N range" accepted: well past the slider's 11, small
@@ -316,8 +293,7 @@ def as_signature_tuple(signatures: Any, name: str = "signatures") -> tuple[Firmw
             f"{name} must be a mapping {{slot: FirmwareSignature}} or a sequence of them, got {describe(signatures)}"
         )
     for slot, sig in items:
-        if isinstance(slot, bool) or not isinstance(slot, (int, np.integer)) or not 1 <= slot <= CL_NUM_SIGNATURES:
-            raise SignatureError(f"{name}: slots are 1..7, got {describe(slot)}")
+        slot = check_int(slot, f"{name}: slot", minimum=1, maximum=CL_NUM_SIGNATURES, error=SignatureError)
         if sig is None:
             continue
         if not isinstance(sig, FirmwareSignature):

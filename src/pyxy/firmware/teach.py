@@ -34,8 +34,8 @@ from typing import Any
 
 import numpy as np
 
-from pyxy._validate import describe
-from pyxy.errors import FrameError, FrameTypeError, ParameterError, ParameterTypeError, TeachError
+from pyxy._validate import MAX_INT, check_int, describe
+from pyxy.errors import FrameError, FrameTypeError, ParameterError, TeachError
 from pyxy.firmware._cmath import c_div, wrap_int32
 from pyxy.firmware.signature import (
     CL_DEFAULT_TOL,
@@ -110,11 +110,7 @@ def _check_raw(raw: Any) -> np.ndarray:
 
 
 def _check_type(type: Any) -> int:
-    if isinstance(type, bool) or not isinstance(type, (int, np.integer)):
-        raise ParameterTypeError(f"type must be 0 (normal) or 1 (colour code), got {describe(type)}")
-    if type not in (0, 1):
-        raise ParameterError(f"type must be 0 (normal) or 1 (colour code), got {type}")
-    return int(type)
+    return check_int(type, "type (0 normal, 1 colour code)", minimum=0, maximum=1)
 
 
 def _region_indices(x: int, y: int, width: int, height: int) -> np.ndarray:
@@ -215,11 +211,10 @@ def teach_region(raw: np.ndarray, region: Any, *, type: int = 0) -> FirmwareSign
 def _check_box(region: Any) -> tuple[int, int, int, int]:
     if isinstance(region, (str, bytes)) or not hasattr(region, "__len__") or len(region) != 4:
         raise ParameterError(f"region must be (x, y, width, height), got {describe(region)}")
-    values = []
-    for value, name in zip(region, ("x", "y", "width", "height"), strict=True):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-            raise ParameterTypeError(f"region {name} must be an integer, got {describe(value)}")
-        values.append(int(value))
+    values = [
+        check_int(value, f"region {name}", minimum=-MAX_INT, maximum=MAX_INT)
+        for value, name in zip(region, ("x", "y", "width", "height"), strict=True)
+    ]
     x, y, w, h = values
     if w < 1 or h < 1 or x < 0 or y < 0 or x + w > _W or y + h > _H:
         raise ParameterError(f"region must lie inside the 320x200 frame with width, height >= 1, got {tuple(values)}")
@@ -229,12 +224,10 @@ def _check_box(region: Any) -> tuple[int, int, int, int]:
 def _check_point(point: Any) -> tuple[int, int]:
     if isinstance(point, (str, bytes)) or not hasattr(point, "__len__") or len(point) != 2:
         raise ParameterError(f"point must be (x, y), got {describe(point)}")
-    values = []
-    for value, name in zip(point, ("x", "y"), strict=True):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-            raise ParameterTypeError(f"point {name} must be an integer, got {describe(value)}")
-        values.append(int(value))
-    x, y = values
+    x, y = (
+        check_int(value, f"point {name}", minimum=-MAX_INT, maximum=MAX_INT)
+        for value, name in zip(point, ("x", "y"), strict=True)
+    )
     if not (0 <= x < _W and 0 <= y < _H):
         raise ParameterError(f"point must lie inside the 320x200 frame (0..319, 0..199), got {(x, y)}")
     return x, y
@@ -352,11 +345,7 @@ def grow_region(raw: np.ndarray, point: Any, threshold: int = 2000) -> list[tupl
 
 
 def _check_threshold(threshold: Any) -> int:
-    if isinstance(threshold, bool) or not isinstance(threshold, (int, np.integer)):
-        raise ParameterTypeError(f"threshold must be an integer, got {describe(threshold)}")
-    if not 0 <= threshold <= 2**32 - 1:
-        raise ParameterError(f"threshold must be in 0..4294967295 (uint32), got {threshold}")
-    return int(threshold)
+    return check_int(threshold, "threshold (a uint32)", minimum=0, maximum=2**32 - 1)
 
 
 def teach_point(raw: np.ndarray, point: Any, threshold: int = 2000, *, type: int = 0) -> FirmwareSignature:
