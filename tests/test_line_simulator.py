@@ -86,7 +86,7 @@ def test_lighting_scenarios_go_from_darkest_to_brightest(camera: Camera) -> None
         means.append(frame[cover == 0].mean())
     assert means[0] < means[1] < means[2]
     assert lighting(1).lamp == (0.0, 0.0, 0.0)  # no lamp, no glint, in the dark
-    with pytest.raises(pyxy.ParameterError, match="1, 2 or 3"):
+    with pytest.raises(pyxy.ParameterError, match=r"lighting \(1 darkest, 3 brightest\) must be in 1\.\.3, got 4"):
         lighting(4)
     with pytest.raises(pyxy.ParameterTypeError):
         lighting("2")  # type: ignore[arg-type]

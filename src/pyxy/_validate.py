@@ -140,14 +140,31 @@ def check_int(
     return number
 
 
-def check_bool(value: Any, name: str, *, error: type[PyxyError] | None = None) -> bool:
+def check_bool(value: Any, name: str, *, numeric: bool = False, error: type[PyxyError] | None = None) -> bool:
     """Return ``value`` as a ``bool`` if it is ``True`` or ``False`` (a numpy bool too); 0 and 1 are refused.
 
-    The error is a :class:`~pyxy.errors.ParameterTypeError` unless ``error`` names another class.
+    ``numeric`` accepts the integers 0 and 1 as well, for a flag that the
+    camera stores as a number (Pixy2's "Delayed turn" parameter). The error
+    is a :class:`~pyxy.errors.ParameterTypeError` unless ``error`` names
+    another class.
+
+    Examples
+    --------
+    >>> check_bool(np.True_, "orientation")
+    True
+    >>> check_bool(1, "delayed_turn", numeric=True)
+    True
+    >>> check_bool(1, "orientation")
+    Traceback (most recent call last):
+    ...
+    pyxy.errors.ParameterTypeError: orientation must be True or False, got int 1
     """
-    if not isinstance(value, (bool, np.bool_)):
-        raise (error or ParameterTypeError)(f"{name} must be True or False, got {describe(value)}")
-    return bool(value)
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if numeric and isinstance(value, (int, np.integer)) and value in (0, 1):
+        return bool(value)
+    kind = "True or False (or 0 or 1)" if numeric else "True or False"
+    raise (error or ParameterTypeError)(f"{name} must be {kind}, got {describe(value)}")
 
 
 def _real_bounds(minimum: float | None, maximum: float | None, positive: bool) -> str:

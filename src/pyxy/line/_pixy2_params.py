@@ -20,10 +20,8 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
-import numpy as np
-
 from pyxy._atomic import write_atomic
-from pyxy._validate import describe
+from pyxy._validate import check_bool, check_int, describe
 from pyxy.errors import ParameterError, ParameterTypeError, PrmError
 from pyxy.firmware.prm import PRM_ROOT, PrmEntry, PrmFile, parse_prm
 
@@ -130,18 +128,9 @@ class LineParams:
         for name, (key, _, low, high) in _KEYS.items():
             value = getattr(self, name)
             if name in _BOOLS:
-                if isinstance(value, bool):
-                    continue
-                if isinstance(value, (int, np.integer)) and value in (0, 1):
-                    object.__setattr__(self, name, bool(value))
-                    continue
-                raise ParameterTypeError(f"{name} ({key}) must be a bool, got {describe(value)}")
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-                raise ParameterTypeError(f"{name} ({key}) must be an integer, got {describe(value)}")
-            number = int(value)
-            if not low <= number <= high:
-                raise ParameterError(f"{name} ({key}) must be in {low}..{high}, got {number}")
-            object.__setattr__(self, name, number)
+                object.__setattr__(self, name, check_bool(value, f"{name} ({key})", numeric=True))
+            else:
+                object.__setattr__(self, name, check_int(value, f"{name} ({key})", minimum=low, maximum=high))
         labels = self.barcode_labels
         if isinstance(labels, (str, bytes)) or not isinstance(labels, (tuple, list)):
             raise ParameterTypeError(f"barcode_labels must be 16 strings, got {describe(labels)}")

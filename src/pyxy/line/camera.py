@@ -47,8 +47,8 @@ from typing import Literal
 import numpy as np
 from numba import njit
 
-from pyxy._validate import describe
-from pyxy.errors import ParameterError, ParameterTypeError
+from pyxy._validate import check_int
+from pyxy.errors import ParameterError
 from pyxy.line.robot import PAPER_ROBOT, Robot
 from pyxy.line.tracks import Track
 
@@ -135,11 +135,7 @@ LIGHTINGS: dict[int, Lighting] = {
 
 def lighting(scenario: int) -> Lighting:
     """The :class:`Lighting` of scenario 1, 2 or 3."""
-    if isinstance(scenario, bool) or not isinstance(scenario, (int, np.integer)):
-        raise ParameterTypeError(f"lighting must be 1, 2 or 3, got {describe(scenario)}")
-    if int(scenario) not in LIGHTINGS:
-        raise ParameterError(f"lighting must be 1, 2 or 3 (1 darkest, 3 brightest), got {scenario}")
-    return LIGHTINGS[int(scenario)]
+    return LIGHTINGS[check_int(scenario, "lighting (1 darkest, 3 brightest)", minimum=1, maximum=3)]
 
 
 # --------------------------------------------------------------------------- kernels
@@ -289,13 +285,9 @@ class Camera:
     """
 
     def __init__(self, robot: Robot = PAPER_ROBOT, width: int = 320, height: int = 200) -> None:
-        for name, value in (("width", width), ("height", height)):
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-                raise ParameterTypeError(f"{name} must be an integer, got {describe(value)}")
-            if not 8 <= value <= 4096:
-                raise ParameterError(f"{name} must be in 8..4096 pixels, got {value}")
         self.robot = robot
-        self.width, self.height = int(width), int(height)
+        self.width = check_int(width, "width (pixels)", minimum=8, maximum=4096)
+        self.height = check_int(height, "height (pixels)", minimum=8, maximum=4096)
         self._prepared: dict[Track, np.ndarray] = {}
         self._setup()
 
@@ -379,8 +371,7 @@ class Camera:
         """
         if tape not in ("black", "red"):
             raise ParameterError(f"tape must be 'black' or 'red', got {tape!r}")
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise ParameterError(f"seed must be an integer >= 0, got {seed!r}")
+        seed = check_int(seed, "seed", minimum=0)
         material = BLACK_TAPE if tape == "black" else RED_TAPE
         prepared = self._prepared.get(track)
         if prepared is None:

@@ -26,13 +26,12 @@ what follows from them.
 
 from __future__ import annotations
 
-import math
 from typing import Any, Literal
 
 import numpy as np
 
-from pyxy._validate import describe
-from pyxy.errors import FrameError, FrameTypeError, ParameterError, ParameterTypeError
+from pyxy._validate import check_int, check_real, describe
+from pyxy.errors import FrameError, FrameTypeError, ParameterError
 
 __all__ = ["DECISIONS", "PAPER_LIMITS", "PAPER_WIDTH", "Decision", "line_center", "steer", "steer_limits"]
 
@@ -54,15 +53,6 @@ def _check_mask(mask: Any) -> np.ndarray:
     if mask.ndim != 2:
         raise FrameError(f"mask must have shape (H, W), got shape {mask.shape}")
     return mask
-
-
-def _check_number(value: Any, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ParameterTypeError(f"{name} must be a number, got {describe(value)}")
-    number = float(value)
-    if not math.isfinite(number):
-        raise ParameterError(f"{name} must be finite, got {value!r}")
-    return number
 
 
 def line_center(mask: np.ndarray, row: int | None = None) -> float | None:
@@ -103,13 +93,8 @@ def line_center(mask: np.ndarray, row: int | None = None) -> float | None:
     rows = mask.shape[0]
     if rows == 0:
         raise FrameError(f"mask must have at least one row, got shape {mask.shape}")
-    if row is None:
-        row = rows // 6
-    elif isinstance(row, bool) or not isinstance(row, (int, np.integer)):
-        raise ParameterTypeError(f"row must be an integer or None, got {describe(row)}")
-    elif not 0 <= row < rows:
-        raise ParameterError(f"row must be in 0..{rows - 1} for a mask of {rows} rows, got {row}")
-    xs = np.flatnonzero(mask[int(row)])
+    row = rows // 6 if row is None else check_int(row, "row", minimum=0, maximum=rows - 1)
+    xs = np.flatnonzero(mask[row])
     if xs.size == 0:
         return None
     return float(xs.sum()) / xs.size
@@ -133,12 +118,9 @@ def steer_limits(width: int) -> tuple[float, float]:
     >>> steer_limits(160)
     (65.0, 85.0)
     """
-    if isinstance(width, bool) or not isinstance(width, (int, np.integer)):
-        raise ParameterTypeError(f"width must be an integer, got {describe(width)}")
-    if width < 1:
-        raise ParameterError(f"width must be >= 1, got {width}")
+    width = check_int(width, "width", minimum=1)
     left, right = PAPER_LIMITS
-    return left * int(width) / PAPER_WIDTH, right * int(width) / PAPER_WIDTH
+    return left * width / PAPER_WIDTH, right * width / PAPER_WIDTH
 
 
 def steer(x: float | None, left: float = PAPER_LIMITS[0], right: float = PAPER_LIMITS[1]) -> Decision:
@@ -171,13 +153,13 @@ def steer(x: float | None, left: float = PAPER_LIMITS[0], right: float = PAPER_L
     >>> [steer(x) for x in (130, 130.5, 170, 171, None)]
     ['left', 'forward', 'forward', 'right', 'stop']
     """
-    lo = _check_number(left, "left")
-    hi = _check_number(right, "right")
+    lo = check_real(left, "left")
+    hi = check_real(right, "right")
     if lo > hi:
         raise ParameterError(f"left must be <= right, got left={left!r}, right={right!r}")
     if x is None:
         return "stop"
-    value = _check_number(x, "x")
+    value = check_real(x, "x")
     if value <= lo:
         return "left"
     if value <= hi:

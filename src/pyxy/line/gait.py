@@ -47,7 +47,7 @@ from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Any, Literal
 
-from pyxy._validate import describe
+from pyxy._validate import check_real, describe
 from pyxy.errors import ParameterError, ParameterTypeError
 
 __all__ = [
@@ -197,10 +197,7 @@ def servo_angles(keyframes: Sequence[Keyframe], time_ms: float) -> dict[str, flo
     if not keyframes:
         raise ParameterError("keyframes must not be empty")
     first, last = keyframes[0].time_ms, keyframes[-1].time_ms
-    if isinstance(time_ms, bool) or not isinstance(time_ms, (int, float)):
-        raise ParameterTypeError(f"time_ms must be a number, got {describe(time_ms)}")
-    if not first <= time_ms <= last:
-        raise ParameterError(f"time_ms must be in {first}..{last}, got {time_ms}")
+    time_ms = check_real(time_ms, "time_ms", minimum=first, maximum=last)
     for k0, k1 in itertools.pairwise(keyframes):
         if k0.time_ms <= time_ms <= k1.time_ms:
             span = k1.time_ms - k0.time_ms

@@ -43,7 +43,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from pyxy._validate import describe
+from pyxy._validate import check_choice, check_int, check_real, describe
 from pyxy.errors import ParameterError, ParameterTypeError
 from pyxy.line import _pixy2_frame as F
 from pyxy.line._pixy2_draw import draw_features
@@ -131,19 +131,13 @@ class Primary:
 
 
 def _check_request(request: Any) -> int:
-    if request in ("main", 0) and not isinstance(request, bool):
-        return 0
-    if request in ("all", 1) and not isinstance(request, bool):
-        return 1
-    raise ParameterError(f"request must be 'main' or 'all' (0 or 1), got {describe(request)}")
+    if isinstance(request, str):  # the name, else the wire's number
+        return ("main", "all").index(check_choice(request, "request", ("main", "all")))
+    return check_int(request, "request ('main' or 'all', or 0 or 1)", minimum=0, maximum=1)
 
 
 def _check_mask(mask: Any) -> int:
-    if isinstance(mask, bool) or not isinstance(mask, (int, np.integer)):
-        raise ParameterTypeError(f"mask must be an integer (feature bits 1, 2, 4), got {describe(mask)}")
-    if not 0 <= int(mask) <= 0xFF:
-        raise ParameterError(f"mask must be in 0..255 (bits 1 vectors, 2 intersections, 4 barcodes), got {mask}")
-    return int(mask)
+    return check_int(mask, "mask (bits 1 vectors, 2 intersections, 4 barcodes)", minimum=0, maximum=0xFF)
 
 
 def _intersection_record(node: Intersection) -> bytes:
@@ -445,11 +439,8 @@ class LineTracker:
                 self._auto_frames += 1
                 us = self._base_us + (self._auto_frames * 1_000_000) // 61
         else:
-            if isinstance(t, bool) or not isinstance(t, (int, float, np.integer, np.floating)):
-                raise ParameterTypeError(f"t must be a number of seconds, got {describe(t)}")
-            if not math.isfinite(t) or t < 0:
-                raise ParameterError(f"t must be a finite number of seconds >= 0, got {t}")
-            us = math.floor(float(t) * 1e6)
+            t = check_real(t, "t (seconds)", minimum=0)
+            us = math.floor(t * 1e6)
             if us < self._us:
                 raise ParameterError(f"t must not go back in time: {t} s after a frame at {self._us / 1e6} s")
             self._base_us, self._auto_frames = us, 0
@@ -737,8 +728,4 @@ def _format(node: F.Node) -> Intersection:
 
 
 def _byte(value: Any, name: str, low: int, high: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise ParameterTypeError(f"{name} must be an integer, got {describe(value)}")
-    if not low <= int(value) <= high:
-        raise ParameterError(f"{name} must be in {low}..{high}, got {value}")
-    return int(value)
+    return check_int(value, name, minimum=low, maximum=high)

@@ -44,6 +44,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pyxy._validate import check_real
 from pyxy.errors import ParameterError
 from pyxy.line.gait import QUADRANTS, STEP_MS, Step, feet_on_floor, gait
 
@@ -107,14 +108,11 @@ class Robot:
 
     def __post_init__(self) -> None:
         for name in ("shoulder_x", "shoulder_y", "leg_reach", "camera_height"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ParameterError(f"{name} must be a positive number of metres, got {value!r}")
+            check_real(getattr(self, name), f"{name} (metres)", positive=True)
         h, v = self.fov_deg
         if not (0 < h < 180 and 0 < v < 180):
             raise ParameterError(f"fov_deg must be two angles in (0, 180), got {self.fov_deg!r}")
-        if not 0 <= self.capture_ms:
-            raise ParameterError(f"capture_ms must be >= 0, got {self.capture_ms!r}")
+        check_real(self.capture_ms, "capture_ms", minimum=0)
 
     def foot_positions(self, angles: dict[str, float] | None = None) -> dict[str, tuple[float, float]]:
         """Each foot's (x, y) in the body frame for shoulder ``angles`` (neutral stance if ``None``)."""

@@ -34,8 +34,8 @@ from typing import Any
 
 import numpy as np
 
-from pyxy._validate import describe
-from pyxy.errors import ParameterError, ParameterTypeError
+from pyxy._validate import check_int, describe
+from pyxy.errors import ParameterTypeError
 from pyxy.line.camera import Camera, Tape
 from pyxy.line.camera import lighting as get_lighting
 from pyxy.line.decision import Decision, steer, steer_limits
@@ -190,8 +190,7 @@ def simulate(
     course = get_track(track)
     method = check_method(method, ALL_METHODS)
     scenario = get_lighting(lighting)
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ParameterError(f"seed must be an integer >= 0, got {seed!r}")
+    seed = check_int(seed, "seed", minimum=0)
     width, height = _check_resolution(resolution)
     if not isinstance(robot, Robot):
         raise ParameterTypeError(f"robot must be a pyxy.line.Robot, got {describe(robot)}")
