@@ -191,6 +191,7 @@ def check_real(
     maximum: float | None = ...,
     positive: bool = ...,
     finite: bool = ...,
+    allow_nan: bool = ...,
     allow_none: Literal[False] = ...,
     error: type[PyxyError] | None = ...,
 ) -> float: ...
@@ -205,6 +206,7 @@ def check_real(
     maximum: float | None = ...,
     positive: bool = ...,
     finite: bool = ...,
+    allow_nan: bool = ...,
     allow_none: bool,
     error: type[PyxyError] | None = ...,
 ) -> float | None: ...
@@ -218,15 +220,17 @@ def check_real(
     maximum: float | None = None,
     positive: bool = False,
     finite: bool = True,
+    allow_nan: bool = False,
     allow_none: bool = False,
     error: type[PyxyError] | None = None,
 ) -> float | None:
     """Return ``value`` as a ``float`` in ``minimum..maximum`` (both inclusive, either optional); bools are refused.
 
-    ``positive`` refuses 0 and below (``(0, maximum]``). NaN is always
-    refused; infinity only while ``finite`` (pass ``finite=False`` for "wait
-    forever"). ``allow_none`` passes ``None`` through. An integer too large
-    for a float is out of range, not an ``OverflowError``. The error is a
+    ``positive`` refuses 0 and below (``(0, maximum]``). NaN is refused
+    unless ``allow_nan`` (a wire field that carries any float); infinity
+    only while ``finite`` (pass ``finite=False`` for "wait forever").
+    ``allow_none`` passes ``None`` through. An integer too large for a
+    float is out of range, not an ``OverflowError``. The error is a
     :class:`~pyxy.errors.ParameterTypeError` for a value that is no number
     and a :class:`~pyxy.errors.ParameterError` for one out of range, unless
     ``error`` names the class for both.
@@ -250,6 +254,8 @@ def check_real(
         number = float(value)
     except OverflowError:  # an int past float64: out of every finite range
         number = math.inf if value > 0 else -math.inf
+    if math.isnan(number) and allow_nan:
+        return number
     wrong = (
         math.isnan(number)
         or (finite and math.isinf(number))

@@ -37,6 +37,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from pyxy._validate import check_int, check_seconds
 from pyxy.blocks import Block, Blocks
 from pyxy.devices.links import Link
 from pyxy.devices.pixy2 import Pixy2
@@ -122,10 +123,8 @@ class ChirpHost:
         max_xdata: int = 100,
         init: bool = True,
     ) -> None:
-        if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) or not timeout > 0:
-            raise ParameterError(f"timeout must be a number of seconds > 0, got {timeout!r}")
         self.link = link
-        self.timeout = float(timeout)
+        self.timeout = check_seconds(timeout, "timeout")
         self.session = chirp.Session(hint_interest=hint_interest)
         self.stats = ChirpHostStats()
         self._xdata: deque[chirp.XData] = deque()
@@ -336,8 +335,7 @@ class SerPacketLink:
 
     def read(self, n: int, timeout: float | None) -> bytes:
         """Up to ``n`` bytes of the replies; with none waiting, ``b""`` after ``timeout`` seconds (none will come)."""
-        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-            raise ParameterError(f"n must be an int >= 1, got {n!r}")
+        n = check_int(n, "n", minimum=1)
         if not self._replies:
             wait = self.host.timeout if timeout is None else timeout
             if wait > 0:
@@ -817,9 +815,8 @@ class Pixy1(ChirpCamera):
     def set_servos(self, pan: int, tilt: int) -> None:
         """Both servo positions, 0..1000 (``rcs_setPos`` for channels 0 and 1)."""
         for channel, (value, name) in enumerate(((pan, "pan"), (tilt, "tilt"))):
-            if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 1000:
-                raise ParameterError(f"{name} must be an int in 0..1000, got {value!r}")
-            self._ok("rcs_setPos", chirp.int8(channel), chirp.int16(value))
+            position = check_int(value, name, minimum=0, maximum=1000)
+            self._ok("rcs_setPos", chirp.int8(channel), chirp.int16(position))
 
     def set_camera_brightness(self, brightness: int) -> None:
         """The camera's brightness, 0..255 (``cam_setBrightness``)."""
@@ -827,6 +824,4 @@ class Pixy1(ChirpCamera):
 
 
 def _byte(value: object, name: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 255:
-        raise ParameterError(f"{name} must be an int in 0..255, got {value!r}")
-    return value
+    return check_int(value, name, minimum=0, maximum=255)

@@ -48,13 +48,13 @@ from dataclasses import dataclass
 from types import ModuleType
 from typing import Any
 
+from pyxy._validate import check_int, check_seconds
 from pyxy.errors import (
     DeviceError,
     DeviceNotFound,
     DevicePermissionError,
     DeviceTimeout,
     MissingExtraError,
-    ParameterError,
 )
 from pyxy.protocol import chirp
 
@@ -111,8 +111,7 @@ def _require_usb() -> tuple[ModuleType, ModuleType]:
         util = importlib.import_module("usb.util")
     except ImportError:
         raise MissingExtraError(
-            "USB needs the optional package 'pyusb', which is not installed; "
-            'install it with: pip install ".[usb]"',
+            "USB needs the optional package 'pyusb', which is not installed; install it with: pip install \".[usb]\"",
             "usb",
         ) from None
     return core, util
@@ -324,10 +323,9 @@ class UsbLink:
         DeviceError
             The camera was unplugged, or the transfer failed.
         """
-        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-            raise ParameterError(f"n must be an int >= 1, got {n!r}")
-        if timeout is not None and not timeout >= 0:
-            raise ParameterError(f"timeout must be None or a number >= 0, got {timeout!r}")
+        n = check_int(n, "n", minimum=1)
+        if timeout is not None:
+            timeout = check_seconds(timeout, "timeout", allow_zero=True)
         if self._buffer:
             data = bytes(self._buffer[:n])
             del self._buffer[:n]

@@ -43,6 +43,7 @@ from typing import Literal, TypeAlias
 
 import numpy as np
 
+from pyxy._validate import check_int, check_real
 from pyxy.errors import ProtocolError
 
 __all__ = [
@@ -144,16 +145,16 @@ class Int:
         if self.code not in _INT_CODES:
             raise ProtocolError(f"Int.code must be an integer type code, got {_code_name(self.code)}")
         size = self.code & 0x0F
-        value = self.value
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-            raise ProtocolError(f"Int.value must be an integer, got {value!r}")
         bits = 8 * size
-        if not -(1 << (bits - 1)) <= value < 1 << bits:
-            raise ProtocolError(
-                f"Int.value must fit {_code_name(self.code)} ({-(1 << (bits - 1))}..{(1 << bits) - 1}), got {value}"
-            )
+        value = check_int(
+            self.value,
+            f"Int.value (to fit {_code_name(self.code)})",
+            minimum=-(1 << (bits - 1)),
+            maximum=(1 << bits) - 1,
+            error=ProtocolError,
+        )
         object.__setattr__(self, "code", TypeCode(self.code))
-        object.__setattr__(self, "value", int(value) & ((1 << bits) - 1))
+        object.__setattr__(self, "value", value & ((1 << bits) - 1))
 
     def __repr__(self) -> str:
         return f"Int(TypeCode.{_code_name(self.code)}, {self.value})"
@@ -185,9 +186,7 @@ class Float:
     def __post_init__(self) -> None:
         if self.code not in _FLOAT_CODES:
             raise ProtocolError(f"Float.code must be a float type code, got {_code_name(self.code)}")
-        if isinstance(self.value, bool) or not isinstance(self.value, (int, float, np.floating, np.integer)):
-            raise ProtocolError(f"Float.value must be a number, got {self.value!r}")
-        value = float(self.value)
+        value = check_real(self.value, "Float.value", finite=False, allow_nan=True, error=ProtocolError)
         if self.code & 0x0F == 4 and math.isfinite(value) and abs(value) > 3.4028234663852886e38:
             raise ProtocolError(f"Float.value must fit a float32, got {value!r}")
         object.__setattr__(self, "code", TypeCode(self.code))

@@ -72,6 +72,7 @@ from enum import IntEnum
 
 import numpy as np
 
+from pyxy._validate import check_int
 from pyxy.errors import ProtocolError
 from pyxy.protocol._chirp_values import (
     MAX_SLOTS,
@@ -287,12 +288,6 @@ def enumerate_info_call(proc: int) -> Call:
     return Call(0, (int16(proc),), MessageType.ENUMERATE_INFO)
 
 
-def _check_field(what: str, value: object, low: int, high: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not low <= value <= high:
-        raise ProtocolError(f"{what} must be an integer in {low}..{high}, got {value!r}")
-    return int(value)
-
-
 def encode_message(message: Message, *, pad: bool = True, align8: Align8 = "sender") -> bytes:
     """A message's bytes: header, payload and, with ``pad``, filler up to 64 bytes.
 
@@ -314,24 +309,26 @@ def encode_message(message: Message, *, pad: bool = True, align8: Align8 = "send
     64
     """
     if isinstance(message, Call):
-        kind = _check_field("Call.type", int(message.type), 0, 0xFF)
+        kind = check_int(int(message.type), "Call.type", minimum=0, maximum=0xFF, error=ProtocolError)
         if kind not in _CALLS:
             raise ProtocolError(f"Call.type must be a call type, got 0x{kind:02x}")
-        proc = _check_field("Call.proc", message.proc, -0x8000, 0x7FFF)
+        proc = check_int(message.proc, "Call.proc", minimum=-0x8000, maximum=0x7FFF, error=ProtocolError)
         if slots(message.args) > MAX_SLOTS:
             raise ProtocolError(f"a call takes at most {MAX_SLOTS} argument slots (an array takes two)")
         payload = encode_values(message.args, HEADER_SIZE, align8=align8)
     elif isinstance(message, Response):
-        kind = _check_field("Response.type", int(message.type), 0, 0xFF)
+        kind = check_int(int(message.type), "Response.type", minimum=0, maximum=0xFF, error=ProtocolError)
         if kind not in _RESPONSES:
             raise ProtocolError(f"Response.type must be a response type, got 0x{kind:02x}")
-        proc = _check_field("Response.proc", message.proc, -0x8000, 0x7FFF)
-        result = _check_field("Response.result", message.result, -(1 << 31), (1 << 31) - 1)
+        proc = check_int(message.proc, "Response.proc", minimum=-0x8000, maximum=0x7FFF, error=ProtocolError)
+        result = check_int(
+            message.result, "Response.result", minimum=-(1 << 31), maximum=(1 << 31) - 1, error=ProtocolError
+        )
         if 1 + slots(message.values) > MAX_SLOTS:
             raise ProtocolError(f"a response holds at most {MAX_SLOTS - 1} value slots besides its result")
         payload = struct.pack("<i", result) + encode_values(message.values, HEADER_SIZE + 4, align8=align8)
     elif isinstance(message, XData):
-        kind = _check_field("XData.type", int(message.type), 0, 0xFF)
+        kind = check_int(int(message.type), "XData.type", minimum=0, maximum=0xFF, error=ProtocolError)
         if kind not in _DATA:
             raise ProtocolError(f"XData.type must be XDATA or DATA, got 0x{kind:02x}")
         proc = 0
@@ -452,7 +449,7 @@ class Decoder:
     __slots__ = ("_align8", "_buf", "_closed", "_max_length", "_skip", "stats")
 
     def __init__(self, *, max_length: int = MAX_LENGTH, align8: Align8 = "sender") -> None:
-        self._max_length = _check_field("max_length", max_length, 4, 0xFFFFFFFF)
+        self._max_length = check_int(max_length, "max_length", minimum=4, maximum=0xFFFFFFFF, error=ProtocolError)
         if align8 not in ("sender", "receiver"):
             raise ProtocolError(f"align8 must be 'sender' or 'receiver', got {align8!r}")
         self._align8: Align8 = align8
@@ -820,9 +817,15 @@ def frame_args(mode: int, x: int, y: int, width: int, height: int) -> tuple[Int,
     >>> encode_values(frame_args(*PIXY2_FRAME), 12).hex(" ")
     '01 21 02 02 00 00 02 02 00 00 02 02 3c 01 02 02 d0 00'
     """
-    mode = _check_field("mode", mode, 0, 0xFF)
-    x, y = _check_field("x", x, 0, 0xFFFF), _check_field("y", y, 0, 0xFFFF)
-    width, height = _check_field("width", width, 0, 0xFFFF), _check_field("height", height, 0, 0xFFFF)
+    mode = check_int(mode, "mode", minimum=0, maximum=0xFF, error=ProtocolError)
+    x, y = (
+        check_int(x, "x", minimum=0, maximum=0xFFFF, error=ProtocolError),
+        check_int(y, "y", minimum=0, maximum=0xFFFF, error=ProtocolError),
+    )
+    width, height = (
+        check_int(width, "width", minimum=0, maximum=0xFFFF, error=ProtocolError),
+        check_int(height, "height", minimum=0, maximum=0xFFFF, error=ProtocolError),
+    )
     return (int8(mode), int16(x), int16(y), int16(width), int16(height))
 
 

@@ -54,6 +54,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
+from pyxy._validate import check_bool, check_choice, check_int, check_real
 from pyxy.errors import PyxyError
 from pyxy.signatures import MAX_RANGE, Signature, SignatureSet
 from pyxy.studio import files
@@ -163,28 +164,21 @@ def _get(message: dict[str, Any], name: str) -> Any:
     return message[name]
 
 
+# A message's fields are checked as arguments are, raising MessageError.
 def _int(value: Any, name: str, lo: int, hi: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
-        raise MessageError(f"{name} must be an integer {lo}..{hi}, got {_show(value)}")
-    return value
+    return check_int(value, name, minimum=lo, maximum=hi, error=MessageError)
 
 
 def _number(value: Any, name: str, lo: float, hi: float) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (lo <= value <= hi):
-        raise MessageError(f"{name} must be a number in [{lo:g}, {hi:g}], got {_show(value)}")
-    return float(value)
+    return check_real(value, name, minimum=lo, maximum=hi, error=MessageError)
 
 
 def _bool(value: Any, name: str) -> bool:
-    if not isinstance(value, bool):
-        raise MessageError(f"{name} must be true or false, got {_show(value)}")
-    return value
+    return check_bool(value, name, error=MessageError)
 
 
 def _choice(value: Any, name: str, choices: tuple[str, ...]) -> str:
-    if not isinstance(value, str) or value not in choices:
-        raise MessageError(f"{name} must be one of {', '.join(choices)}, got {_show(value)}")
-    return value
+    return check_choice(value, name, choices, error=MessageError)
 
 
 def _pair(value: Any, name: str) -> tuple[int, int]:
@@ -243,7 +237,7 @@ class StudioState:
 
     def process(self, number: int, frame: np.ndarray) -> FrameResult:
         """Run the pipeline on ``frame`` (number ``number``) and make what the page shows."""
-        from pyxy.cli import block_colour, block_label
+        from pyxy.draw import block_colour, block_label
 
         self._recent.append((number, frame))
         if self._pipeline is None:
@@ -321,7 +315,7 @@ class StudioState:
 
     def snapshot(self) -> dict[str, Any]:
         """Everything the page shows apart from frames, as JSON (sent to every page after a change)."""
-        from pyxy.cli import signature_colour
+        from pyxy.draw import signature_colour
 
         slots = []
         for slot in range(1, 8):
