@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 
 from pyxy import sample
-from pyxy._cli_camera import compare_blocks, demosaic, run_blocks, run_compare, run_grab, run_list, run_upload
 from pyxy.blocks import Block
 from pyxy.cli import Console, build_parser, main
+from pyxy.cli.camera import compare_blocks, demosaic, run_blocks, run_compare, run_grab, run_list, run_upload
 from pyxy.devices.chirp_server import ChirpDevice, bggr
 from pyxy.firmware import Params, mosaic, teach_frame, teach_region, write_prm
 

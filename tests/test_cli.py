@@ -136,7 +136,7 @@ def test_errors_from_a_verb(
     def run(args: object, console: object) -> int:
         raise error
 
-    monkeypatch.setitem(cli.VERBS, "demo", dataclasses.replace(cli.VERBS["demo"], run=run))
+    monkeypatch.setitem(cli.VERBS, "demo", dataclasses.replace(cli.load_verb("demo"), run=run))
     assert main(["demo"]) == code
     line = one_error_line(capsys.readouterr().err)
     assert line.startswith("pyxy demo: error: ")

@@ -566,7 +566,7 @@ def test_track_color_code_modes(tags: tuple[Path, Path], capsys: pytest.CaptureF
 
 def test_drawn_labels_show_the_octal_code_and_the_angle() -> None:
     from pyxy import Block
-    from pyxy.cli import block_label
+    from pyxy.draw import block_label
     from pyxy.signatures import Signature, SignatureSet
 
     sigs = SignatureSet({1: Signature(hue=(0, 10), saturation=(100, 255), label="ball", color_code=True)})

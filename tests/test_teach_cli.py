@@ -1,4 +1,4 @@
-"""Tests of the ``pyxy teach`` and ``pyxy track`` verbs (:mod:`pyxy._cli_teach`, :mod:`pyxy._cli_track`).
+"""Tests of the ``pyxy teach`` and ``pyxy track`` verbs (:mod:`pyxy.cli.teach`, :mod:`pyxy.cli.track`).
 
 Tests call ``main([...])`` in-process with images and a real MJPG video
 written into ``tmp_path``; outputs are read back from the files and from
@@ -384,7 +384,7 @@ def test_track_video_bad_out(
 @pytest.mark.parametrize(
     ("argv", "needle"),
     [
-        (["{image}"], "the following arguments are required: --signatures"),
+        (["{image}"], "--signatures: is required (except with --mode line)"),
         (["{image}", "--signatures", "{missing}"], "no such file"),
         (["{image}", "--signatures", "{sigs}", "--frames", "0"], "--frames: must be a positive integer"),
         (["{image}", "--signatures", "{sigs}", "--out", "{tmp}/boxes"], "no file extension"),
@@ -403,7 +403,7 @@ def test_track_usage_errors(
 
 def test_progress_line_format(capsys: pytest.CaptureFixture[str]) -> None:
     # What a terminal sees while a video is processed (main() enables it only when stderr is a TTY).
-    from pyxy._cli_track import _Progress
+    from pyxy.cli.track import _Progress
 
     progress = _Progress(enabled=True, total=10)
     progress.update(5, final=True)

@@ -43,7 +43,7 @@ PIXY2_REQUESTS = [(0xFF, 0xFF), (0x02, 3), (0x05, 0xFF)]
 
 def palette(sigs: pyxy.SignatureSet) -> np.ndarray:
     """One colour inside each enabled signature, and some that no signature takes."""
-    from pyxy.cli import signature_colour
+    from pyxy.draw import signature_colour
 
     colours = [signature_colour(sigs, slot) for slot, _ in sigs.enabled_items()]
     colours += [(0, 0, 0), (255, 255, 255), (90, 200, 90), (128, 128, 128)]

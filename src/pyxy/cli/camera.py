@@ -31,7 +31,11 @@ from typing import Any
 
 import numpy as np
 
-from pyxy.cli import Console, UsageError, check_out_file, read_signature_file, verb, write_image
+from pyxy.cli.console import Console, UsageError
+from pyxy.cli.core import verb
+from pyxy.cli.images import write_image
+from pyxy.cli.outputs import check_out_file
+from pyxy.cli.signature_files import read_signature_file
 from pyxy.devices.links import Link
 from pyxy.errors import DeviceError, DeviceNotFound, DeviceTimeout, MissingExtraError
 
@@ -425,7 +429,6 @@ _ACTIONS: dict[str, Callable[[argparse.Namespace, Console], int]] = {
 
 @verb(
     "camera",
-    summary="a real Pixy or Pixy2 on USB: list, grab, blocks, upload, compare",
     description=(
         "Talk to a Pixy (CMUcam5) or Pixy2 over USB with its own protocol (Chirp, through pyusb: "
         'pip install ".[usb]"), or over --port PATH to a Chirp byte stream such as '

@@ -31,15 +31,10 @@ from typing import Any
 
 import numpy as np
 
-from pyxy.cli import (
-    Console,
-    SignatureFile,
-    UsageError,
-    check_out_file,
-    hs_from_prm,
-    read_signature_file,
-    verb,
-)
+from pyxy.cli.console import Console, UsageError
+from pyxy.cli.core import verb
+from pyxy.cli.outputs import check_out_file
+from pyxy.cli.signature_files import SignatureFile, hs_from_prm, read_signature_file
 
 __all__ = ["convert_verb"]
 
@@ -169,7 +164,6 @@ def _to_prm(loaded: SignatureFile, out: str, console: Console) -> list[dict[str,
 
 @verb(
     "convert",
-    summary="convert signatures between pyxy JSON and PixyMon .prm files",
     description=(
         "Convert a signature file between pyxy's JSON (hue, saturation and value boxes, what 'pyxy teach' "
         "writes) and PixyMon's .prm (the firmware's (u, v) boxes, what a real Pixy and 'pyxy teach --firmware' "

@@ -21,7 +21,8 @@ import dataclasses
 import sys
 from typing import TYPE_CHECKING, Any
 
-from pyxy.cli import Console, UsageError, verb
+from pyxy.cli.console import Console, UsageError
+from pyxy.cli.core import verb
 from pyxy.errors import ProtocolError
 from pyxy.protocol import pixy1, pixy2
 from pyxy.protocol._hex import read_capture
@@ -67,7 +68,6 @@ def _arguments(parser: argparse.ArgumentParser) -> None:
 
 @verb(
     "decode",
-    summary="decode bytes a Pixy or Pixy2 sent (a capture file or a pasted hex dump)",
     description=_DESCRIPTION,
     examples=_EXAMPLES,
     arguments=_arguments,
@@ -140,7 +140,7 @@ def _signature(signature: int) -> str:
     return str(signature) if signature <= pixy1.MAX_NORMAL_SIGNATURE else f"{signature} ({signature:#o})"
 
 
-def _block_record(block: Block, tracked: bool) -> dict[str, Any]:
+def block_record(block: Block, tracked: bool) -> dict[str, Any]:
     record: dict[str, Any] = {
         "signature": block.signature,
         "x": block.x,
@@ -164,7 +164,7 @@ def _print_frames(frames: list[pixy1.Frame], console: Console) -> None:
                 "type": "frame",
                 "frame": number,
                 "dropped_blocks": frame.dropped_blocks,
-                "blocks": [_block_record(b, tracked=False) for b in frame.blocks],
+                "blocks": [block_record(b, tracked=False) for b in frame.blocks],
             })  # fmt: skip
         return
     if not frames:
@@ -187,7 +187,7 @@ def _print_frames(frames: list[pixy1.Frame], console: Console) -> None:
 
 def _packet_fields(packet: pixy2.Packet) -> dict[str, Any]:
     if isinstance(packet, pixy2.BlocksReply):
-        return {"blocks": [_block_record(b, tracked=True) for b in packet.blocks]}
+        return {"blocks": [block_record(b, tracked=True) for b in packet.blocks]}
     fields = {f.name: getattr(packet, f.name) for f in dataclasses.fields(packet)}  # type: ignore[arg-type]
     for name, value in fields.items():
         if isinstance(value, tuple):  # line features: tuples of small dataclasses

@@ -2,7 +2,7 @@
 
 Data flow::
 
-    --source IMAGE|VIDEO|CAMERA_INDEX --(track's _open_source)--> frames (an image repeats,
+    --source IMAGE|VIDEO|CAMERA_INDEX --(pyxy.cli.sources.open_source)--> frames (an image repeats,
         a video starts again at its end, a camera runs)
     each frame, at Pixy's rate (50 Hz Pixy 1, 60 Hz Pixy2), scaled to 320x200 / 316x208 (or --size):
         Pipeline(rules=--rules): Pixy's block rules by default, so no block lies inside
@@ -33,8 +33,11 @@ from typing import Any
 
 import numpy as np
 
-from pyxy.cli import Console, UsageError, add_rules_option, load_signatures, verb
-from pyxy.devices._cli_emulate_chirp import CHIRP_PROTOCOLS, emulate_chirp
+from pyxy.cli.console import Console, UsageError
+from pyxy.cli.core import verb
+from pyxy.cli.emulate_chirp import CHIRP_PROTOCOLS, emulate_chirp
+from pyxy.cli.options import add_rules_option
+from pyxy.cli.signature_files import load_signatures
 from pyxy.devices.emulator import (
     PIXY1_FPS,
     PIXY1_FRAME_SIZE,
@@ -115,11 +118,11 @@ class _Frames:
     """Frames forever: an image repeats, a video starts again at its end."""
 
     def __init__(self, text: str) -> None:
-        from pyxy._cli_track import _open_source
+        from pyxy.cli.sources import open_source
 
         self._text = text
-        self._open = _open_source
-        self._source = _open_source(text, None)
+        self._open = open_source
+        self._source = open_source(text, None)
         self.channels = self._source.channels
         self._last: np.ndarray | None = None
 
@@ -177,7 +180,6 @@ def _open_link(args: argparse.Namespace, console: Console) -> tuple[Link, Any]:
 
 @verb(
     "emulate",
-    summary="act as a Pixy on a serial port or a pseudo-terminal",
     description=(
         "Run the Pixy pipeline on an image, a video or a camera at Pixy's frame rate and serve the "
         "results as a Pixy2 (answering requests: blocks with tracking index and age, version, "

@@ -26,13 +26,13 @@ import select
 import sys
 import threading
 import time
-import tty
 from collections.abc import Callable
 from typing import Any, Protocol
 
 import numpy as np
 
-from pyxy.cli import Console, UsageError, read_signature_file
+from pyxy.cli.console import Console, UsageError
+from pyxy.cli.signature_files import read_signature_file
 from pyxy.devices.chirp_server import ChirpDevice, ChirpServer
 from pyxy.devices.emulator import PIXY1_FPS, PIXY2_FPS
 from pyxy.devices.links import Link, SerialLink
@@ -99,6 +99,8 @@ class WaitingFdLink:
 def _open_link(args: argparse.Namespace, console: Console) -> tuple[Link, Callable[[], None]]:
     if args.pty:
         master, slave = os.openpty()
+        import tty  # POSIX only (termios): imported on the --pty path, so `pyxy --help` works on Windows
+
         tty.setraw(slave)
         sys.stdout.write(os.ttyname(slave) + "\n")
         sys.stdout.flush()

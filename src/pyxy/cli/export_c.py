@@ -19,7 +19,10 @@ import argparse
 import os
 
 from pyxy._atomic import write_atomic
-from pyxy.cli import Console, UsageError, check_out_file, load_signatures, verb
+from pyxy.cli.console import Console, UsageError
+from pyxy.cli.core import verb
+from pyxy.cli.outputs import check_out_file
+from pyxy.cli.signature_files import load_signatures
 from pyxy.export_c import c_header
 
 __all__ = ["export_c_verb"]
@@ -38,7 +41,6 @@ def _export_c_arguments(parser: argparse.ArgumentParser) -> None:
 
 @verb(
     "export-c",
-    summary="write a signature set as a C header for firmware built on the pyxy C kernel",
     description=(
         "Write the signatures of a pyxy signature file as a C header: their thresholds (range applied) and "
         "Pixy's bit-class tables, ready for the C kernel in native/ (pyxy_config_default(&config, "

@@ -20,16 +20,11 @@ import os
 import re
 import time
 
-from pyxy.cli import (
-    PIXY_FRAME_BUDGET_US,
-    Console,
-    UsageError,
-    _positive_int,
-    add_out_option,
-    check_out_folder,
-    format_time_us,
-    verb,
-)
+from pyxy.cli.console import Console, UsageError, format_time_us
+from pyxy.cli.core import verb
+from pyxy.cli.options import add_out_option, positive_int
+from pyxy.cli.outputs import check_out_folder
+from pyxy.cli.processors import PIXY_FRAME_BUDGET_US
 
 __all__ = ["line_demo"]
 
@@ -57,12 +52,12 @@ def _line_demo_arguments(parser: argparse.ArgumentParser) -> None:
         help="camera frame size of the simulations and figures (default Pixy's 320x200)",
     )  # fmt: skip
     parser.add_argument(
-        "--seeds", type=_positive_int, default=5, metavar="N",
+        "--seeds", type=positive_int, default=5, metavar="N",
         help="also run every track, method and lighting with the next N-1 seeds, for the robustness table "
         "(default 5; 1 skips it)",
     )  # fmt: skip
     parser.add_argument(
-        "--timing-frames", type=_positive_int, default=200, metavar="N",
+        "--timing-frames", type=positive_int, default=200, metavar="N",
         help="frames timed per method for the per-frame costs; their median is reported (default 200)",
     )  # fmt: skip
 
@@ -92,7 +87,6 @@ def _remove_if_empty(path: str) -> bool:
 
 @verb(
     "line-demo",
-    summary="simulate the paper's four-legged line follower and write a reproduction report",
     description=(
         "Run the paper's line follower (Otsu's threshold, the experimental RGB rule and Pixy's hue/saturation "
         "tracking; steering by the line centre; the diagonal gait) in a closed-loop simulation on three "

@@ -22,7 +22,9 @@ import errno
 import os
 import sys
 
-from pyxy.cli import Console, UsageError, load_signatures, verb
+from pyxy.cli.console import Console, UsageError
+from pyxy.cli.core import verb
+from pyxy.cli.signature_files import load_signatures
 
 __all__ = ["DEFAULT_PORT", "studio_verb"]
 
@@ -79,7 +81,6 @@ def _has_display() -> bool:
 
 @verb(
     "studio",
-    summary="PixyMon in the browser: live view, teach by dragging a box, tune, save",
     description=(
         "Start a local web server and open its page: the source's frames with the blocks drawn on them (tracking "
         "index, age and trails), frames per second and the pipeline's time against Pixy's 20 ms; teach a slot by "

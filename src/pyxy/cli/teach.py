@@ -9,7 +9,7 @@ Data flow::
         the largest block against the region, advice (warnings on stderr)
     --out FILE --check_out_file (before anything else: a writable folder, not a folder)
         --SignatureSet.load (a new set if the file is missing; a PixyMon .prm, by its
-          content, is refused: --firmware teaches into one)
+          content, is refused: --firmware teaches into one, see pyxy.cli.teach_firmware)
         --slot N = the signature, enabled; --color-code / --no-color-code marks it
           a colour-code signature or not--> SignatureSet.save (atomic)
     frame --classify with the new signature--> share of the image selected,
@@ -31,21 +31,16 @@ from typing import Any
 
 import numpy as np
 
-from pyxy.cli import (
-    Console,
-    UsageError,
-    add_rules_option,
-    check_out_file,
-    check_out_path,
-    file_signature_format,
-    read_image,
-    verb,
-    write_image,
-)
+from pyxy.cli.console import Console, UsageError
+from pyxy.cli.core import verb
+from pyxy.cli.images import read_image, write_image
+from pyxy.cli.options import add_rules_option
+from pyxy.cli.outputs import check_out_file, check_out_path
+from pyxy.cli.signature_files import file_signature_format
 from pyxy.errors import SignatureError, TeachError
 from pyxy.signatures import MAX_RANGE, MAX_SIGNATURES, Signature, SignatureSet
 
-__all__ = ["highlight", "teach_verb"]
+__all__ = ["highlight", "teach_hs", "teach_verb"]
 
 
 def _int_list(text: str, n: int, form: str) -> tuple[int, ...]:
@@ -135,6 +130,16 @@ def _teach_arguments(parser: argparse.ArgumentParser) -> None:
         help="also write the image with the selected pixels in colour and the rest dimmed to grey (.png, ...)",
     )  # fmt: skip
     add_rules_option(parser)  # for the blocks reported with the new signature
+    parser.add_argument(
+        "--firmware",
+        action="store_true",
+        help=(
+            "teach as a real Pixy (firmware 2.0.19) would and write the slot into a PixyMon .prm file "
+            "(--out FILE.prm, created or updated; its other parameters are kept); --range then sets "
+            '"Signature N range" (default: the file\'s, else 3.0)'
+        ),
+    )
+    parser.set_defaults(range=None)  # so that a given --range can be told from the default
 
 
 def _load_or_new(path: str) -> tuple[SignatureSet, bool]:
@@ -195,13 +200,13 @@ def _describe(sig: Signature) -> str:
 
 @verb(
     "teach",
-    summary="teach a signature from a sample image (a box or a point on the object)",
     description=(
         "Pick hue and saturation thresholds from an object's pixels, as Pixy does when it is shown an object, "
         "and store them in slot N of a signature set file (created if missing; other slots are kept). "
         "--roi takes a box on the object; --point takes one pixel and grows the region over the object's colour "
         "up to its edge, like Pixy's button teach. Prints the signature and how much of the image it selects. "
-        "Grey, black and white cannot be taught (Pixy cannot either)."
+        "Grey, black and white cannot be taught (Pixy cannot either). With --firmware, the slot is taught as a "
+        "real Pixy (firmware 2.0.19) teaches it and written into a PixyMon .prm file."
     ),
     examples=(
         "pyxy teach ball.png --point 160,100 --out sigs.json",
@@ -209,11 +214,25 @@ def _describe(sig: Signature) -> str:
         "pyxy teach desk.jpg --point 320,240 --range 1.5 --out sigs.json --preview selected.png",
         "pyxy teach ball.png --point 160,100 --out sigs.json --json",
         "pyxy teach tag.png --roi 10,10,20,20 --signature 1 --color-code --out tags.json",
+        "pyxy teach ball.png --point 160,100 --firmware --out pixy.prm --label ball",
     ),
     arguments=_teach_arguments,
 )
 def teach_verb(args: argparse.Namespace, console: Console) -> int:
-    """The ``teach`` verb (see the module docstring)."""
+    """The ``teach`` verb: HS signatures into pyxy JSON, or with ``--firmware`` Pixy's into a ``.prm``."""
+    if args.firmware:
+        from pyxy.cli.teach_firmware import teach_firmware  # the firmware pipeline, loaded only when asked for
+
+        return teach_firmware(args, console)
+    if args.out.lower().endswith(".prm"):
+        raise UsageError("--out", f"{args.out!r} is a PixyMon parameter file", "add --firmware to write a .prm")
+    if args.range is None:
+        args.range = 1.0  # the HS teach's own default
+    return teach_hs(args, console)
+
+
+def teach_hs(args: argparse.Namespace, console: Console) -> int:
+    """``pyxy teach`` without ``--firmware`` (see the module docstring)."""
     from pyxy.color import classify
     from pyxy.pipeline import Pipeline
     from pyxy.teach import teach

@@ -1,9 +1,8 @@
 """``pyxy teach --firmware``: teach a slot as a real Pixy would, into a PixyMon ``.prm`` file.
 
-This module extends the ``teach`` verb (``pyxy/_cli_teach.py``) rather than
-adding a verb: imported after it by ``pyxy.cli``, it wraps the registered
-verb with one more option, ``--firmware``, and leaves everything else to
-the original. Without ``--firmware`` nothing changes.
+Not a verb of its own: ``--firmware`` is an option of the ``teach`` verb
+(:mod:`pyxy.cli.teach`), which imports this module and calls
+:func:`teach_firmware` only when the option is given.
 
 Data flow with ``--firmware``::
 
@@ -28,16 +27,10 @@ import math
 import os
 from typing import Any
 
-from pyxy.cli import (
-    VERBS,
-    Console,
-    UsageError,
-    check_out_file,
-    check_out_path,
-    file_signature_format,
-    read_image,
-    write_image,
-)
+from pyxy.cli.console import Console, UsageError
+from pyxy.cli.images import read_image, write_image
+from pyxy.cli.outputs import check_out_file, check_out_path
+from pyxy.cli.signature_files import file_signature_format
 from pyxy.errors import PrmError, TeachError
 from pyxy.firmware.convert import firmware_accepts
 from pyxy.firmware.pipeline import Pipeline, mosaic, teach_frame
@@ -45,9 +38,7 @@ from pyxy.firmware.prm import PrmFile, read_prm, write_prm
 from pyxy.firmware.signature import CL_MODEL_TYPE_COLORCODE, CL_NUM_SIGNATURES, FirmwareSignature, Params
 from pyxy.firmware.teach import teach_point, teach_region
 
-__all__ = ["install"]
-
-_FIRMWARE_EXAMPLE = "pyxy teach ball.png --point 160,100 --firmware --out pixy.prm --label ball"
+__all__ = ["teach_firmware"]
 
 
 def _load_prm(path: str) -> PrmFile | None:
@@ -155,7 +146,7 @@ def teach_firmware(args: argparse.Namespace, console: Console) -> int:
         console.end_status()
     selected = firmware_accepts(frame.reshape(-1, 3), sig, params, slot).reshape(rows, cols)
     if args.preview is not None:
-        from pyxy._cli_teach import highlight
+        from pyxy.cli.teach import highlight
 
         write_image(args.preview, highlight(frame, selected), "--preview")
     slot_range = params.signature_ranges[slot - 1]
@@ -205,44 +196,3 @@ def teach_firmware(args: argparse.Namespace, console: Console) -> int:
     if args.preview is not None:
         console.info(f"wrote {args.preview} ({cols}x{rows} px; the signature's colours in colour)")
     return 0
-
-
-def install() -> None:
-    """Add ``--firmware`` to the registered ``teach`` verb (idempotent; nothing if there is none)."""
-    base = VERBS.get("teach")
-    if base is None or getattr(base.run, "_firmware", False):
-        return
-
-    def arguments(parser: argparse.ArgumentParser) -> None:
-        base.arguments(parser)
-        parser.add_argument(
-            "--firmware",
-            action="store_true",
-            help=(
-                "teach as a real Pixy (firmware 2.0.19) would and write the slot into a PixyMon .prm file "
-                "(--out FILE.prm, created or updated; its other parameters are kept); --range then sets "
-                '"Signature N range" (default: the file\'s, else 3.0)'
-            ),
-        )
-        parser.set_defaults(range=None)  # so that a given --range can be told from the default
-
-    def run(args: argparse.Namespace, console: Console) -> int:
-        if args.firmware:
-            return teach_firmware(args, console)
-        if args.out.lower().endswith(".prm"):
-            raise UsageError("--out", f"{args.out!r} is a PixyMon parameter file", "add --firmware to write a .prm")
-        if args.range is None:
-            args.range = 1.0  # the HS teach's own default
-        return base.run(args, console)
-
-    run._firmware = True  # type: ignore[attr-defined]
-    description = (
-        base.description + " With --firmware, the slot is taught as a real Pixy (firmware 2.0.19) teaches it "
-        "and written into a PixyMon .prm file."
-    )
-    VERBS["teach"] = dataclasses.replace(
-        base, description=description, examples=(*base.examples, _FIRMWARE_EXAMPLE), arguments=arguments, run=run
-    )
-
-
-install()

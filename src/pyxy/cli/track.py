@@ -4,7 +4,7 @@ Data flow::
 
     --out PATH --check_out_file--> refused before anything is opened (a folder, a
         missing or unwritable folder, a device or pipe)
-    INPUT --_open_source--> frames
+    INPUT --open_source--> frames
         image path  --read_image-------------> one RGB frame
         video path  --cv2.VideoCapture-------> BGR frames (count and fps from the file)
         camera "0"  --cv2.VideoCapture(0)----> BGR frames until --frames or Ctrl-C
@@ -46,50 +46,36 @@ import os
 import statistics
 import sys
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from pyxy._atomic import AtomicTemporary
-from pyxy.cli import (
+from pyxy.cli.console import Console, UsageError, format_time_us
+from pyxy.cli.core import verb
+from pyxy.cli.options import add_color_code_options, add_pipeline_options
+from pyxy.cli.outputs import check_out_file, check_out_path
+from pyxy.cli.processors import (
     PIXY_FRAME_BUDGET_US,
-    Console,
-    SignatureFile,
-    UsageError,
-    _block_record,
-    add_color_code_options,
-    add_pipeline_options,
-    block_colour,
-    check_out_file,
-    check_out_path,
-    draw_blocks,
+    block_record,
     firmware_note,
-    format_time_us,
-    is_color_code,
     make_processor,
-    read_image,
-    read_signature_file,
     scale_blocks,
     signature_text,
-    verb,
 )
+from pyxy.cli.signature_files import SignatureFile, read_signature_file
+from pyxy.cli.sources import open_source, quiet_opencv
+from pyxy.draw import block_colour, draw_blocks, is_color_code
 
 if TYPE_CHECKING:
     from pyxy.blocks import Blocks
     from pyxy.signatures import SignatureSet
 
-__all__ = ["IMAGE_EXTENSIONS", "VIDEO_CODECS", "track_verb"]
+__all__ = ["VIDEO_CODECS", "track_verb"]
 
-#: Extensions read as still images; anything else is opened as a video.
-IMAGE_EXTENSIONS = frozenset(
-    {".png", ".jpg", ".jpeg", ".jpe", ".bmp", ".dib", ".tif", ".tiff", ".webp", ".pbm", ".pgm", ".ppm", ".pnm"}
-)
 #: Video containers --out can write, with the codec used (FourCC).
 VIDEO_CODECS = {".avi": "MJPG", ".mp4": "mp4v", ".m4v": "mp4v", ".mov": "mp4v", ".mkv": "MJPG"}
-_DEFAULT_FPS = 30.0
 _PROGRESS_EVERY_S = 0.2
 #: Centres kept per tracked object for the trails --tracking draws.
 _TRAIL_FRAMES = 30
@@ -138,106 +124,6 @@ def _frames(text: str) -> int:
     return value
 
 
-# --------------------------------------------------------------------------- sources
-
-
-@dataclass
-class _Source:
-    kind: Literal["image", "video", "camera"]
-    name: str
-    channels: Literal["rgb", "bgr"]
-    width: int
-    height: int
-    fps: float
-    total: int | None  # frames expected, when known
-    frames: Iterator[np.ndarray]
-    release: Any = None
-
-
-@contextmanager
-def _quiet_opencv() -> Iterator[None]:
-    """Silence OpenCV's own warnings on stderr (a missing camera prints several)."""
-    import cv2
-
-    try:
-        previous = cv2.utils.logging.getLogLevel()
-        cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_ERROR)
-    except AttributeError:  # pragma: no cover - builds without the logging module
-        yield
-        return
-    try:
-        yield
-    finally:
-        cv2.utils.logging.setLogLevel(previous)
-
-
-def _capture_frames(capture: Any, limit: int | None) -> Iterator[np.ndarray]:
-    done = 0
-    while limit is None or done < limit:
-        ok, frame = capture.read()
-        if not ok or frame is None:
-            return
-        done += 1
-        yield frame if frame.ndim == 3 else np.repeat(frame[..., None], 3, axis=2)
-
-
-def _open_source(text: str, limit: int | None) -> _Source:
-    import cv2
-
-    if text.isdigit() and not os.path.exists(text):
-        index = int(text)
-        with _quiet_opencv():
-            capture = cv2.VideoCapture(index)
-            opened = capture.isOpened()
-        if not opened:
-            capture.release()
-            raise UsageError(
-                "INPUT", f"cannot open camera {index}", "check that it is connected and free, or give an image or video"
-            )
-        width, height = int(capture.get(cv2.CAP_PROP_FRAME_WIDTH)), int(capture.get(cv2.CAP_PROP_FRAME_HEIGHT))
-        fps = capture.get(cv2.CAP_PROP_FPS)
-        return _Source(
-            "camera", f"camera {index}", "bgr", width, height, fps if fps and fps > 0 else _DEFAULT_FPS,
-            limit, _capture_frames(capture, limit), capture.release,
-        )  # fmt: skip
-    if not os.path.exists(text):
-        raise UsageError("INPUT", f"no such file: {text!r}", "give an image, a video file or a camera index such as 0")
-    if os.path.isdir(text):
-        raise UsageError("INPUT", f"{text!r} is a directory", "give an image, a video file or a camera index")
-    if os.path.splitext(text)[1].lower() in IMAGE_EXTENSIONS:
-        rgb = read_image(text, "INPUT")
-        return _Source("image", text, "rgb", rgb.shape[1], rgb.shape[0], 0.0, 1, iter([rgb]))
-    with _quiet_opencv():
-        capture = cv2.VideoCapture(text)
-        opened = capture.isOpened()
-        ok, first = capture.read() if opened else (False, None)
-    if not ok or first is None:
-        capture.release()
-        try:  # an image with an unusual extension?
-            rgb = read_image(text, "INPUT")
-        except UsageError:
-            raise UsageError(
-                "INPUT", f"cannot read {text!r} as an image or a video", "use a PNG/JPEG image or an AVI/MP4 video"
-            ) from None
-        return _Source("image", text, "rgb", rgb.shape[1], rgb.shape[0], 0.0, 1, iter([rgb]))
-    if first.ndim == 2:
-        first = np.repeat(first[..., None], 3, axis=2)
-    count = int(capture.get(cv2.CAP_PROP_FRAME_COUNT))
-    total = count if count > 0 else None
-    if limit is not None:
-        total = limit if total is None else min(total, limit)
-    fps = capture.get(cv2.CAP_PROP_FPS)
-
-    def frames() -> Iterator[np.ndarray]:
-        yield first
-        yield from _capture_frames(capture, None if limit is None else limit - 1)
-
-    return _Source(
-        "video", text, "bgr", first.shape[1], first.shape[0], fps if fps and fps > 0 else _DEFAULT_FPS,
-        total, frames(), capture.release,
-    )  # fmt: skip
-
-
 # --------------------------------------------------------------------------- output video
 
 
@@ -263,7 +149,7 @@ class _VideoOut:
         self.tmp = self._temporary.path
         self.path = path
         fourcc = cv2.VideoWriter.fourcc(*VIDEO_CODECS[ext])
-        with _quiet_opencv():
+        with quiet_opencv():
             self.writer = cv2.VideoWriter(self.tmp, fourcc, fps, size)
         if not self.writer.isOpened():
             self.discard()
@@ -396,7 +282,6 @@ def _draw_tracking(
 
 @verb(
     "track",
-    summary="track signatures in an image, a video file or a camera; print or draw the blocks",
     description=(
         "Run pyxy's Pixy pipeline with a signature set (from 'pyxy teach') on an image, every frame of a video "
         "file, or a camera (an index such as 0). Blocks are printed as a table, largest first per frame, or as "
@@ -431,7 +316,7 @@ def track_verb(args: argparse.Namespace, console: Console) -> int:
     if args.signatures is None:
         raise UsageError("--signatures", "is required (except with --mode line)", "e.g. --signatures sigs.json")
     sigs = read_signature_file(args.signatures, console=console)
-    source = _open_source(args.input, args.frames)
+    source = open_source(args.input, args.frames)
     video_out: _VideoOut | None = None
     try:
         if args.out is not None:
@@ -492,7 +377,7 @@ def track_verb(args: argparse.Namespace, console: Console) -> int:
                         "time_us": round(times_us[-1], 1),
                     })  # fmt: skip
                     for rank, b in enumerate(blocks, 1):
-                        record = _block_record(rank, b, sigs)
+                        record = block_record(rank, b, sigs)
                         record["frame"] = index
                         if tracking:
                             record["index"], record["age"] = b.index, b.age
@@ -526,7 +411,7 @@ def track_verb(args: argparse.Namespace, console: Console) -> int:
                     "\n".join([_row_header(True), *_rows(0, last, sigs, True)]) if tracking else last.table(sigs)
                 )
             if args.out is not None:
-                from pyxy.cli import write_image
+                from pyxy.cli.images import write_image
 
                 if tracking:
                     remembered = {t.index for t in tracker.tracks}
@@ -590,7 +475,7 @@ def _track_lines(args: argparse.Namespace, console: Console) -> int:
 
     from pyxy.line.pixy2 import GRID_SIZE, LineTracker, draw_features
 
-    source = _open_source(args.input, args.frames)
+    source = open_source(args.input, args.frames)
     video_out: _VideoOut | None = None
     tracker = LineTracker()
     LineTracker().process(np.zeros((208, 316), np.uint8))  # untimed: loads (or compiles) the numba kernel
@@ -638,7 +523,7 @@ def _track_lines(args: argparse.Namespace, console: Console) -> int:
                 if video_out is not None:
                     video_out.write(drawn if source.channels == "bgr" else cv2.cvtColor(drawn, cv2.COLOR_RGB2BGR))
                 else:
-                    from pyxy.cli import write_image
+                    from pyxy.cli.images import write_image
 
                     write_image(args.out, drawn)
         if not times_us:
