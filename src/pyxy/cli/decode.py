@@ -10,8 +10,8 @@ Data flow::
     exit 0 if anything was decoded, 1 if nothing was (only garbage or checksum
     errors), 2 for an unreadable file or a malformed hex dump
 
-The verb registers itself with :func:`pyxy.cli.verb` when ``pyxy.cli``
-imports this module; its logic lives here, next to the codecs.
+Imported only when ``pyxy decode`` runs (:data:`pyxy.cli.core.COMMANDS`); the
+codecs it drives are :mod:`pyxy.protocol.pixy1` and :mod:`pyxy.protocol.pixy2`.
 """
 
 from __future__ import annotations

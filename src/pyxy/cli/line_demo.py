@@ -10,7 +10,7 @@ Data flow::
         --> stderr: progress when stderr is a terminal (Console.status, cleared before any other
                     message, so Ctrl-C's "interrupted" starts its own line); one summary line at the end
 
-Registered by :mod:`pyxy.cli` importing this module.
+Imported only when ``pyxy line-demo`` runs (:data:`pyxy.cli.core.COMMANDS`).
 """
 
 from __future__ import annotations

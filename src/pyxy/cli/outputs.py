@@ -47,7 +47,7 @@ def check_out_folder(path: str, argument: str = "--out") -> bool:
     """Fail early if the folder ``path`` cannot be written in or created; True when it exists already.
 
     Nothing is created: a verb makes the folder when it has something to put
-    in it (see :func:`pyxy.line._cli` for one that removes it again when
+    in it (see :mod:`pyxy.cli.line_demo` for one that removes it again when
     interrupted before anything was written).
     """
     if os.path.exists(path) and not os.path.isdir(path):
