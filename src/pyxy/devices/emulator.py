@@ -20,8 +20,8 @@ program is changing and 1 once the named program runs, which the host
 libraries poll for (:class:`Pixy2Device` says what the requests during a
 change get).
 
-``pyxy emulate`` (``pyxy.devices._cli_emulate``) drives these from frames
-at Pixy's frame rate on a real serial port or a pseudo-terminal.
+``pyxy emulate`` (``pyxy.cli.emulate``) drives these from frames at Pixy's
+frame rate on a real serial port or a pseudo-terminal.
 """
 
 from __future__ import annotations
