@@ -20,9 +20,10 @@ import pytest
 from pyxy import sample
 from pyxy.blocks import Block
 from pyxy.cli import Console, build_parser, main
-from pyxy.cli.camera import compare_blocks, demosaic, run_blocks, run_compare, run_grab, run_list, run_upload
+from pyxy.cli.camera import compare_blocks, run_blocks, run_compare, run_grab, run_list, run_upload
 from pyxy.devices.chirp_server import ChirpDevice, bggr
 from pyxy.firmware import Params, mosaic, teach_frame, teach_region, write_prm
+from pyxy.images import demosaic
 
 pytest.importorskip("usb.core")
 

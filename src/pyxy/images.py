@@ -13,6 +13,10 @@ Data flow::
     image path | video path | camera index
         --read_image, or cv2.VideoCapture--> BGR frames
         --cvtColor, one frame at a time--> RGB frames            (frames)
+    "pixy" (the first Pixy on USB) | "pixy:PORT" (a Chirp byte stream, such
+        as ``pyxy emulate --protocol chirp --pty``)
+        --ChirpCamera: program stopped for the session, cam_getFrame per
+          frame--> Bayer (BGGR) frames --demosaic--> RGB frames  (frames)
 
 Grey images become three equal channels and alpha is dropped. A path is
 read with numpy rather than ``cv2.imread``, so names in any encoding work and
@@ -33,7 +37,10 @@ import numpy as np
 from pyxy._validate import check_int, describe
 from pyxy.errors import ParameterTypeError, SourceError
 
-__all__ = ["IMAGE_EXTENSIONS", "Frames", "frames", "read_image"]
+__all__ = ["IMAGE_EXTENSIONS", "PIXY_SOURCE", "Frames", "demosaic", "frames", "read_image"]
+
+#: The ``source`` of :func:`frames` that means a Pixy camera: ``"pixy"`` (USB) or ``"pixy:PORT"``.
+PIXY_SOURCE = "pixy"
 
 #: File name extensions read as a single image by :func:`frames` (others are tried as videos first).
 IMAGE_EXTENSIONS = frozenset({".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".ppm", ".pgm", ".pnm"})
@@ -175,14 +182,91 @@ def _captured(capture: Any, first: np.ndarray | None, limit: int | None) -> Iter
         yield _rgb(bgr)
 
 
+def demosaic(bayer: np.ndarray) -> np.ndarray:
+    """A Pixy raw frame (BGGR: blue at even row and column) as H x W x 3 RGB, OpenCV's bilinear interpolation."""
+    import cv2
+
+    # OpenCV names a Bayer pattern from its second row and column: BGGR is its "RG".
+    return np.ascontiguousarray(cv2.cvtColor(np.ascontiguousarray(bayer, np.uint8), cv2.COLOR_BayerRG2RGB))
+
+
+class _PixyCapture:
+    """A Pixy held stopped while its raw frames are read; :meth:`release` resumes it and closes the link."""
+
+    def __init__(self, camera: Any) -> None:
+        self.camera = camera
+
+    def release(self) -> None:
+        from pyxy.errors import DeviceError
+
+        camera, self.camera = self.camera, None
+        if camera is None:
+            return
+        try:
+            camera.run()
+        except (OSError, DeviceError):  # unplugged meanwhile: closing is all that is left
+            pass
+        camera.close()
+
+
+def _pixy_frames(source: str, limit: int | None) -> Frames:
+    """:func:`frames` of a Pixy camera: ``"pixy"`` (USB) or ``"pixy:PORT"`` (a Chirp byte stream)."""
+    from pyxy.devices.chirp import ChirpCamera, ChirpHost
+    from pyxy.errors import DeviceError
+
+    port = source[len(PIXY_SOURCE) + 1 :] if source.startswith(PIXY_SOURCE + ":") else None
+    where = f"on {port}" if port else "on USB"
+    try:
+        if port is None:
+            camera = ChirpCamera.open_usb()
+        else:
+            from pyxy.devices.links import SerialLink
+
+            camera = ChirpCamera(ChirpHost(SerialLink(port, 115200)))
+    except (OSError, DeviceError) as exc:
+        raise SourceError(
+            f"cannot reach a Pixy {where}: {exc} (without a camera: 'pyxy emulate --protocol chirp --pty' "
+            "and source 'pixy:PTY')"
+        ) from None
+    capture = _PixyCapture(camera)
+    try:
+        camera.stop()  # once for the session: each grab would otherwise stop and resume the program
+        first = camera.get_raw_frame(stop=False).pixels
+    except (OSError, DeviceError) as exc:
+        capture.release()
+        raise SourceError(f"the Pixy {where} sent no frame: {exc}") from None
+    name = f"Pixy{'2' if camera.is_pixy2 else ''} {where}"
+
+    def grabbed() -> Iterator[np.ndarray]:
+        done = 0
+        bayer = first
+        while capture.camera is not None and (limit is None or done < limit):
+            yield demosaic(bayer)
+            done += 1
+            if limit is not None and done >= limit:
+                return
+            try:
+                bayer = capture.camera.get_raw_frame(stop=False).pixels
+            except (OSError, DeviceError):  # unplugged, or gone quiet: the source ends
+                return
+
+    height, width = first.shape
+    return Frames("camera", name, width, height, 0.0, limit, grabbed(), capture)
+
+
 def frames(source: str | os.PathLike[str] | int, *, max_frames: int | None = None) -> Frames:
-    """RGB frames from an image file, a video file or a camera (an ``int``: OpenCV's camera index).
+    """RGB frames from an image file, a video file, a camera (an ``int``: OpenCV's camera index) or a Pixy.
 
     Parameters
     ----------
     source:
         A path to an image (:data:`IMAGE_EXTENSIONS`: one frame) or a video
-        (any file OpenCV's ``VideoCapture`` opens), or a camera index.
+        (any file OpenCV's ``VideoCapture`` opens), a camera index, or
+        ``"pixy"``: the first Pixy or Pixy2 on USB (``pip install ".[usb]"``),
+        its raw frames demosaiced, with its program stopped while the
+        frames are read and resumed by :meth:`Frames.close`;
+        ``"pixy:PORT"`` reads them from a Chirp byte stream instead (``pyxy
+        emulate --protocol chirp --pty`` prints such a PORT).
     max_frames:
         Stop after this many frames (``None``: the whole video, or a camera
         until the caller stops iterating).
@@ -220,6 +304,8 @@ def frames(source: str | os.PathLike[str] | int, *, max_frames: int | None = Non
         fps = float(capture.get(cv2.CAP_PROP_FPS) or 0.0)
         return Frames("camera", f"camera {index}", width, height, fps, limit, _captured(capture, None, limit), capture)
     path = _path(source, "source")
+    if path == PIXY_SOURCE or path.startswith(PIXY_SOURCE + ":"):
+        return _pixy_frames(path, limit)
     if not os.path.exists(path):
         raise SourceError(f"no such file: {path!r} (give an image, a video file or a camera index such as 0)")
     if os.path.isdir(path):

@@ -38,6 +38,7 @@ from pyxy.cli.outputs import check_out_file
 from pyxy.cli.signature_files import read_signature_file
 from pyxy.devices.links import Link
 from pyxy.errors import DeviceError, DeviceNotFound, DeviceTimeout, MissingExtraError
+from pyxy.images import demosaic
 
 __all__ = [
     "camera_verb",
@@ -227,13 +228,6 @@ def run_grab(args: argparse.Namespace, console: Console, link: Link | None = Non
         return 0
 
     return _with_camera(args, link, body)
-
-
-def demosaic(bayer: np.ndarray) -> np.ndarray:
-    """A Pixy raw frame (BGGR: blue at even row, even column) as RGB, OpenCV's bilinear interpolation."""
-    import cv2
-
-    return cv2.cvtColor(bayer, cv2.COLOR_BayerRG2RGB)  # OpenCV names the pattern from the second row and column
 
 
 def _write_grey(path: str, grey: np.ndarray, argument: str) -> None:

@@ -6,6 +6,7 @@ Data flow::
         image path  --read_image-------------> one RGB frame
         video path  --cv2.VideoCapture-------> BGR frames (count and fps from the file)
         camera "0"  --cv2.VideoCapture(0)----> BGR frames until the limit or Ctrl-C
+        "pixy", "pixy:PORT" --pyxy.images.frames--> a Pixy's raw frames, demosaiced to RGB
 
 The library's :func:`pyxy.images.frames` reads the same inputs, always as
 RGB and with :class:`~pyxy.errors.SourceError`; the verbs keep the source's
@@ -25,6 +26,7 @@ import numpy as np
 
 from pyxy.cli.console import UsageError
 from pyxy.cli.images import read_image
+from pyxy.images import PIXY_SOURCE
 
 __all__ = ["DEFAULT_FPS", "IMAGE_EXTENSIONS", "Source", "open_source", "quiet_opencv"]
 
@@ -78,6 +80,20 @@ def _capture_frames(capture: Any, limit: int | None) -> Iterator[np.ndarray]:
         yield frame if frame.ndim == 3 else np.repeat(frame[..., None], 3, axis=2)
 
 
+def _pixy_source(text: str, limit: int | None) -> Source:
+    """A Pixy camera as INPUT: its raw frames, demosaiced (:func:`pyxy.images.frames`), in RGB."""
+    from pyxy.errors import SourceError
+    from pyxy.images import frames
+
+    try:
+        pixy = frames(text, max_frames=limit)
+    except SourceError as exc:
+        raise UsageError(
+            "INPUT", str(exc), "check the cable and the udev rule (README: 'A Pixy or Pixy2 on USB')"
+        ) from None
+    return Source("camera", pixy.name, "rgb", pixy.width, pixy.height, DEFAULT_FPS, limit, pixy, pixy.close)
+
+
 def open_source(text: str, limit: int | None) -> Source:
     """INPUT as frames: an image path, a video path or a camera index (``"0"``); at most ``limit`` of them.
 
@@ -88,6 +104,8 @@ def open_source(text: str, limit: int | None) -> Source:
     """
     import cv2
 
+    if text == PIXY_SOURCE or text.startswith(PIXY_SOURCE + ":"):
+        return _pixy_source(text, limit)
     if text.isdigit() and not os.path.exists(text):
         index = int(text)
         with quiet_opencv():

@@ -44,9 +44,10 @@ def _port(text: str) -> int:
 
 def _studio_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
-        "--source", metavar="IMAGE|VIDEO|CAMERA_INDEX", default=None,
-        help="frames to show: an image (held still), a video (looping, with play, pause and step) or a camera "
-        "index such as 0 (default: the bundled astronaut photograph)",
+        "--source", metavar="IMAGE|VIDEO|CAMERA_INDEX|pixy", default=None,
+        help="frames to show: an image (held still), a video (looping, with play, pause and step), a camera "
+        "index such as 0, or 'pixy' (a Pixy on USB, its raw frames; 'pixy:PORT' for a Chirp stream such as "
+        "'pyxy emulate --protocol chirp --pty' prints) (default: the bundled astronaut photograph)",
     )  # fmt: skip
     parser.add_argument(
         "--signatures", metavar="FILE", default=None,
@@ -116,7 +117,9 @@ def studio_verb(args: argparse.Namespace, console: Console) -> int:
     try:
         source = open_source(args.source)
     except SourceError as exc:
-        raise UsageError("--source", str(exc), "give an image, a video file or a camera index such as 0") from None
+        raise UsageError(
+            "--source", str(exc), "give an image, a video file, a camera index such as 0, or pixy"
+        ) from None
     state = StudioState(sigs, directory, name)
     port = DEFAULT_PORT if args.port is None else args.port
     server = StudioServer(state, source, host=args.host, port=port)

@@ -84,7 +84,9 @@ _TRAIL_FRAMES = 30
 def _track_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "input", metavar="INPUT",
-        help="an image (PNG, JPEG, ...), a video file (AVI, MP4, ...) or a camera index such as 0",
+        help="an image (PNG, JPEG, ...), a video file (AVI, MP4, ...), a camera index such as 0, or 'pixy': "
+        "a Pixy on USB, its raw frames demosaiced ('pixy:PORT': a Chirp stream such as 'pyxy emulate "
+        "--protocol chirp --pty' prints)",
     )  # fmt: skip
     parser.add_argument(
         "--mode", choices=("blocks", "line"), default="blocks",

@@ -194,7 +194,10 @@ def open_source(spec: str | None) -> FrameSource:
     if frames.kind == "image":
         frames.close()
         return FrameSource("image", os.path.basename(str(spec)), target, first)
-    name = f"camera {spec}" if frames.kind == "camera" else os.path.basename(str(spec))
+    if frames.kind == "camera":
+        name = frames.name if isinstance(target, str) else f"camera {spec}"  # "Pixy2 on USB", "camera 0"
+    else:
+        name = os.path.basename(str(spec))
     kind: Literal["video", "camera"] = "camera" if frames.kind == "camera" else "video"
     fps = frames.fps or 30.0
     return FrameSource(kind, name, target, first, frames, fps, frames.count)
