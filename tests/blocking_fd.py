@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import select
+import time
 
 
 class BlockingFdLink:
@@ -27,3 +28,29 @@ class BlockingFdLink:
 
     def close(self) -> None:
         pass
+
+
+def fill_until_full(fd: int) -> int:
+    """Write to a pty end until not one more byte fits (the other side stopped reading); the bytes written.
+
+    The kernel moves a pty's bytes between its buffers in the background, so
+    room can open up just after a write failed: fill until a pass after a
+    short pause takes nothing.
+    """
+    blocking = os.get_blocking(fd)
+    os.set_blocking(fd, False)
+    total = 0
+    try:
+        while True:
+            before = total
+            for size in (4096, 64, 1):
+                try:
+                    while True:
+                        total += os.write(fd, bytes(size))
+                except BlockingIOError:
+                    pass
+            if total == before:
+                return total
+            time.sleep(0.02)
+    finally:
+        os.set_blocking(fd, blocking)

@@ -10,7 +10,7 @@ from collections.abc import Iterator
 
 import pytest
 
-from blocking_fd import BlockingFdLink
+from blocking_fd import BlockingFdLink, fill_until_full
 from pyxy import Block
 from pyxy.devices import LoopbackLink, Pixy1Reader, SerialLink
 from pyxy.devices.emulator import Pixy1Streamer
@@ -165,37 +165,11 @@ def test_streamer_takes_no_commands_from_garbage() -> None:
     assert streamer.poll_commands(1.0) == [p1.SetLED(1, 2, 3)]
 
 
-def _fill(fd: int) -> int:
-    """Write to a pty end until not one more byte fits (the other side stopped reading); the bytes written.
-
-    The kernel moves a pty's bytes between its buffers in the background, so
-    room can open up just after a write failed: fill until a pass after a
-    short pause takes nothing.
-    """
-    blocking = os.get_blocking(fd)
-    os.set_blocking(fd, False)
-    total = 0
-    try:
-        while True:
-            before = total
-            for size in (4096, 64, 1):
-                try:
-                    while True:
-                        total += os.write(fd, bytes(size))
-                except BlockingIOError:
-                    pass
-            if total == before:
-                return total
-            time.sleep(0.02)
-    finally:
-        os.set_blocking(fd, blocking)
-
-
 def test_a_command_to_a_pty_that_stops_reading_is_a_timeout(pty: tuple[BlockingFdLink, str]) -> None:
     # Issue 15, item 4 for Pixy 1: writes are bounded by the reader's timeout.
     _, path = pty
     with Pixy1Reader.open_serial(path, timeout=0.3) as reader:
-        _fill(reader.link.serial.fd)  # type: ignore[attr-defined]
+        fill_until_full(reader.link.serial.fd)  # type: ignore[attr-defined]
         t0 = time.monotonic()
         with pytest.raises(DeviceTimeout, match="SetLED"):
             reader.set_led(1, 2, 3)

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 import pyxy.devices.pixy2 as pixy2_module
-from blocking_fd import BlockingFdLink
+from blocking_fd import BlockingFdLink, fill_until_full
 from pyxy import Block
 from pyxy.devices import LoopbackLink, SerialLink
 from pyxy.devices.emulator import Pixy2Device, Pixy2Server
@@ -494,39 +494,13 @@ def test_garbage_on_a_pty(pty_server: tuple[str, Pixy2Device, Pixy2Server]) -> N
     assert device.stats.frames_served == 300
 
 
-def _fill(fd: int) -> int:
-    """Write to a pty end until not one more byte fits (the other side stopped reading); the bytes written.
-
-    The kernel moves a pty's bytes between its buffers in the background, so
-    room can open up just after a write failed: fill until a pass after a
-    short pause takes nothing.
-    """
-    blocking = os.get_blocking(fd)
-    os.set_blocking(fd, False)
-    total = 0
-    try:
-        while True:
-            before = total
-            for size in (4096, 64, 1):
-                try:
-                    while True:
-                        total += os.write(fd, bytes(size))
-                except BlockingIOError:
-                    pass
-            if total == before:
-                return total
-            time.sleep(0.02)
-    finally:
-        os.set_blocking(fd, blocking)
-
-
 def test_a_peer_that_stops_reading_is_a_timeout_within_the_call_s_time() -> None:
     # Issue 15, item 4: get_version(timeout=0.3) blocked 5.0 s in the write and
     # raised pyserial's SerialTimeoutException.
     master, slave = os.openpty()
     try:
         with Pixy2(SerialLink(os.ttyname(slave), 115200), timeout=0.3) as pixy:
-            _fill(pixy.link.serial.fd)  # type: ignore[attr-defined]
+            fill_until_full(pixy.link.serial.fd)  # type: ignore[attr-defined]
             for call in (pixy.get_version, pixy.get_resolution, lambda: pixy.set_led(1, 2, 3)):
                 t0 = time.monotonic()
                 with pytest.raises(DeviceTimeout, match="not sent") as info:
