@@ -68,7 +68,7 @@ def test_read_image_of_a_real_photograph_matches_opencv() -> None:
 @pytest.mark.parametrize(
     ("name", "content", "match"),
     [
-        ("missing.png", None, "no such image file"),
+        ("missing.png", None, "no such file"),
         ("", None, "is a directory"),
         ("empty.png", b"", "an empty file"),
         ("noise.png", b"\x89PNG not really", "not an image"),

@@ -37,13 +37,15 @@ import numpy as np
 from pyxy._validate import check_int, describe
 from pyxy.errors import ParameterTypeError, SourceError
 
-__all__ = ["IMAGE_EXTENSIONS", "PIXY_SOURCE", "Frames", "demosaic", "frames", "read_image"]
+__all__ = ["IMAGE_EXTENSIONS", "PIXY_SOURCE", "Frames", "demosaic", "frames", "quiet_opencv", "read_image"]
 
 #: The ``source`` of :func:`frames` that means a Pixy camera: ``"pixy"`` (USB) or ``"pixy:PORT"``.
 PIXY_SOURCE = "pixy"
 
 #: File name extensions read as a single image by :func:`frames` (others are tried as videos first).
-IMAGE_EXTENSIONS = frozenset({".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".ppm", ".pgm", ".pnm"})
+IMAGE_EXTENSIONS = frozenset(
+    {".png", ".jpg", ".jpeg", ".jpe", ".bmp", ".dib", ".tif", ".tiff", ".webp", ".pbm", ".pgm", ".ppm", ".pnm"}
+)
 
 SourceKind = Literal["image", "video", "camera"]
 
@@ -85,7 +87,7 @@ def read_image(path: str | os.PathLike[str]) -> np.ndarray:
     try:
         data = np.fromfile(text, np.uint8)
     except FileNotFoundError:
-        raise SourceError(f"no such image file: {text!r}") from None
+        raise SourceError(f"no such file: {text!r}") from None
     except IsADirectoryError:
         raise SourceError(f"{text!r} is a directory, not an image file") from None
     except PermissionError:
@@ -114,8 +116,8 @@ def _image_magic(path: str) -> bool:
 
 
 @contextmanager
-def _quiet_opencv() -> Iterator[None]:
-    """OpenCV's own warnings off while a capture is opened (a failed open is reported as a SourceError)."""
+def quiet_opencv() -> Iterator[None]:
+    """OpenCV's own log lines off meanwhile: a camera or video that fails to open is reported by the caller."""
     import cv2
 
     try:
@@ -294,7 +296,7 @@ def frames(source: str | os.PathLike[str] | int, *, max_frames: int | None = Non
         )
     if isinstance(source, (int, np.integer)):
         index = check_int(source, "source (a camera index)", minimum=0)
-        with _quiet_opencv():
+        with quiet_opencv():
             capture = cv2.VideoCapture(index)
             opened = capture.isOpened()
         if not opened:
@@ -313,7 +315,7 @@ def frames(source: str | os.PathLike[str] | int, *, max_frames: int | None = Non
     if os.path.splitext(path)[1].lower() in IMAGE_EXTENSIONS or _image_magic(path):
         rgb = read_image(path)
         return Frames("image", path, rgb.shape[1], rgb.shape[0], 0.0, 1, iter([rgb]))
-    with _quiet_opencv():
+    with quiet_opencv():
         capture = cv2.VideoCapture(path)
         ok, first = capture.read() if capture.isOpened() else (False, None)
     if not ok or first is None:

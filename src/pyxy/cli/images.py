@@ -21,7 +21,7 @@ __all__ = ["encode_image", "read_image", "write_image"]
 
 
 def read_image(path: str, argument: str = "--image") -> np.ndarray:
-    """Read an image file as an H x W x 3 ``uint8`` RGB array.
+    """Read an image file as an H x W x 3 ``uint8`` RGB array (:func:`pyxy.images.read_image`).
 
     Parameters
     ----------
@@ -36,25 +36,21 @@ def read_image(path: str, argument: str = "--image") -> np.ndarray:
     UsageError
         The file is missing, unreadable or not an image.
     """
-    import cv2
+    from pyxy import images
+    from pyxy.errors import SourceError
 
     try:
-        data = np.fromfile(path, np.uint8)
-    except FileNotFoundError:
-        raise UsageError(argument, f"no such file: {path!r}", "check the path and the current directory") from None
-    except IsADirectoryError:
-        raise UsageError(
-            argument, f"{path!r} is a directory, not an image file", "give the path of one image"
-        ) from None
-    except PermissionError:
-        raise UsageError(argument, f"permission denied reading {path!r}", "check the file's permissions") from None
-    except OSError as exc:
-        raise UsageError(argument, f"cannot read {path!r}: {exc.strerror or exc}", None) from None
-    bgr = cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
-    if bgr is None:
-        kind = "an empty file" if data.size == 0 else "not an image OpenCV can decode"
-        raise UsageError(argument, f"{path!r} is {kind}", "use a PNG, JPEG, BMP, TIFF or WebP image")
-    return np.ascontiguousarray(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB))
+        return images.read_image(path)
+    except SourceError as exc:
+        if not os.path.lexists(path):
+            hint = "check the path and the current directory"
+        elif os.path.isdir(path):
+            hint = "give the path of one image"
+        elif not os.access(path, os.R_OK):
+            hint = "check the file's permissions"
+        else:
+            hint = "use a PNG, JPEG, BMP, TIFF or WebP image"
+        raise UsageError(argument, str(exc), hint) from None
 
 
 def encode_image(path: str, bgr: np.ndarray, argument: str) -> bytes:

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterator
-from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -26,14 +25,10 @@ import numpy as np
 
 from pyxy.cli.console import UsageError
 from pyxy.cli.images import read_image
-from pyxy.images import PIXY_SOURCE
+from pyxy.images import IMAGE_EXTENSIONS, PIXY_SOURCE, quiet_opencv
 
 __all__ = ["DEFAULT_FPS", "IMAGE_EXTENSIONS", "Source", "open_source", "quiet_opencv"]
 
-#: Extensions read as still images; anything else is opened as a video.
-IMAGE_EXTENSIONS = frozenset(
-    {".png", ".jpg", ".jpeg", ".jpe", ".bmp", ".dib", ".tif", ".tiff", ".webp", ".pbm", ".pgm", ".ppm", ".pnm"}
-)
 #: Frames per second assumed for a camera or video that does not say.
 DEFAULT_FPS = 30.0
 
@@ -51,23 +46,6 @@ class Source:
     total: int | None  # frames expected, when known
     frames: Iterator[np.ndarray]
     release: Any = None
-
-
-@contextmanager
-def quiet_opencv() -> Iterator[None]:
-    """Silence OpenCV's own warnings on stderr (a missing camera prints several)."""
-    import cv2
-
-    try:
-        previous = cv2.utils.logging.getLogLevel()
-        cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_ERROR)
-    except AttributeError:  # pragma: no cover - builds without the logging module
-        yield
-        return
-    try:
-        yield
-    finally:
-        cv2.utils.logging.setLogLevel(previous)
 
 
 def _capture_frames(capture: Any, limit: int | None) -> Iterator[np.ndarray]:
