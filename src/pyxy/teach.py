@@ -592,13 +592,14 @@ def teach(
                 f"roi (x, y, width, height) = {(x, y, w, h)} reaches outside the {cols}x{rows} image: "
                 f"taught from the {used} px inside it, not {w * h}"
             )
-    hsv = hsv_full(frame, channels=channels)
-    negatives, negatives_are = _negatives(frame, hsv, region, how, dom_h, dom_s, channels)
     narrowed = False
-    if negatives_are != "none" and discriminate:
-        found = _narrowed_box(hsv, region, negatives, (hue, saturation, value), dom_h)
-        if found is not None:
-            (hue, saturation, value), narrowed = found, True
+    if discriminate or report:  # the negatives: what the search rejects and the report counts
+        hsv = hsv_full(frame, channels=channels)
+        negatives, negatives_are = _negatives(frame, hsv, region, how, dom_h, dom_s, channels)
+        if negatives_are != "none" and discriminate:
+            found = _narrowed_box(hsv, region, negatives, (hue, saturation, value), dom_h)
+            if found is not None:
+                (hue, saturation, value), narrowed = found, True
     sig = Signature(hue=hue, saturation=saturation, value=value, label=label, range=float(range))
     if not report:
         for note in notes:
