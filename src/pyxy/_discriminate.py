@@ -31,6 +31,7 @@ milliseconds; the histograms cost one ``bincount`` over the pixels.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -78,12 +79,12 @@ def score(
 ) -> float:
     """The search's score of a box given in levels (module docstring)."""
     size = _size_penalty((hue[1] - hue[0]) % 256, saturation[1] - saturation[0])
-    return region_share - REST_WEIGHT * negatives_share - float(size)  # type: ignore[arg-type]
+    return region_share - REST_WEIGHT * negatives_share - float(size)
 
 
-def _size_penalty(hue_span: object, saturation_span: object) -> object:
+def _size_penalty(hue_span: Any, saturation_span: Any) -> Any:
     """SIZE_PENALTY times the box's size: hue levels, plus a quarter of the saturation levels."""
-    return SIZE_PENALTY * (hue_span + saturation_span / 4)  # type: ignore[operator]
+    return SIZE_PENALTY * (hue_span + saturation_span / 4)
 
 
 def _cumulative(offset: np.ndarray, s: np.ndarray, v: np.ndarray) -> np.ndarray:
