@@ -25,7 +25,6 @@ It runs until ``--frames`` frames or Ctrl-C (exit 0 either way).
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import threading
 import time
@@ -37,6 +36,7 @@ from pyxy.cli.console import Console, UsageError
 from pyxy.cli.core import verb
 from pyxy.cli.emulate_chirp import CHIRP_PROTOCOLS, emulate_chirp
 from pyxy.cli.options import add_rules_option
+from pyxy.cli.serving import open_link
 from pyxy.cli.signature_files import load_signatures
 from pyxy.devices.emulator import (
     PIXY1_FPS,
@@ -47,7 +47,7 @@ from pyxy.devices.emulator import (
     Pixy2Device,
     Pixy2Server,
 )
-from pyxy.devices.links import FdLink, Link, SerialLink
+from pyxy.devices.links import FdLink
 from pyxy.protocol.pixy1 import Wire
 
 __all__ = ["emulate_verb"]
@@ -153,31 +153,6 @@ def _scaled(frame: np.ndarray, size: tuple[int, int]) -> np.ndarray:
     return cv2.resize(frame, size, interpolation=cv2.INTER_AREA)
 
 
-def _open_link(args: argparse.Namespace, console: Console) -> tuple[Link, Any]:
-    if args.pty:
-        master, slave = os.openpty()
-        import tty  # POSIX only (termios): imported where it is needed
-
-        tty.setraw(slave)  # raw bytes for any program, even one that does not configure the port
-        if console.json:
-            console.record({"event": "pty", "path": os.ttyname(slave)})
-        else:
-            sys.stdout.write(os.ttyname(slave) + "\n")
-        sys.stdout.flush()
-
-        def close() -> None:
-            os.close(master)
-            os.close(slave)
-
-        return FdLink(master), close
-    try:
-        link = SerialLink(args.port, args.baud)
-    except OSError as exc:
-        raise UsageError("--port", str(exc), "check the device name and that no other program has it open") from None
-    console.info(f"serving on {args.port} at {args.baud} baud")
-    return link, link.close
-
-
 @verb(
     "emulate",
     description=(
@@ -208,7 +183,7 @@ def emulate_verb(args: argparse.Namespace, console: Console) -> int:
     sigs = load_signatures(args.signatures, console=console)
     frames = _Frames(args.source)
     pipeline = Pipeline(sigs, channels=frames.channels, rules=args.rules)
-    link, close = _open_link(args, console)
+    link, close = open_link(args, console, FdLink, "")
     device = Pixy2Device(resolution=size, fps=fps) if wire is None else None
     server = Pixy2Server(link, device) if device is not None else None
     streamer = Pixy1Streamer(link, wire, baudrate=args.baud, fps=fps) if wire is not None else None

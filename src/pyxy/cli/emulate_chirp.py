@@ -23,19 +23,17 @@ from __future__ import annotations
 import argparse
 import os
 import select
-import sys
 import threading
 import time
-from collections.abc import Callable
 from typing import Any, Protocol
 
 import numpy as np
 
-from pyxy.cli.console import Console, UsageError
+from pyxy.cli.console import Console
+from pyxy.cli.serving import open_link
 from pyxy.cli.signature_files import read_signature_file
 from pyxy.devices.chirp_server import ChirpDevice, ChirpServer
 from pyxy.devices.emulator import PIXY1_FPS, PIXY2_FPS
-from pyxy.devices.links import Link, SerialLink
 from pyxy.errors import DeviceTimeout
 
 __all__ = ["CHIRP_PROTOCOLS", "WaitingFdLink", "emulate_chirp"]
@@ -96,28 +94,6 @@ class WaitingFdLink:
         """Nothing: the verb closes the descriptors."""
 
 
-def _open_link(args: argparse.Namespace, console: Console) -> tuple[Link, Callable[[], None]]:
-    if args.pty:
-        master, slave = os.openpty()
-        import tty  # POSIX only (termios): imported on the --pty path, so `pyxy --help` works on Windows
-
-        tty.setraw(slave)
-        sys.stdout.write(os.ttyname(slave) + "\n")
-        sys.stdout.flush()
-
-        def close() -> None:
-            os.close(master)
-            os.close(slave)
-
-        return WaitingFdLink(master), close
-    try:
-        link = SerialLink(args.port, args.baud)
-    except OSError as exc:
-        raise UsageError("--port", str(exc), "check the device name and that no other program has it open") from None
-    console.info(f"serving Chirp on {args.port} at {args.baud} baud")
-    return link, link.close
-
-
 def _device(args: argparse.Namespace, console: Console) -> ChirpDevice:
     from pyxy.firmware import from_hs_signature
 
@@ -140,7 +116,7 @@ def emulate_chirp(args: argparse.Namespace, console: Console, frames: _Frames) -
     fps = PIXY2_FPS if device.pixy2 else PIXY1_FPS
     if args.size is not None:
         console.warn("--size is ignored with --protocol chirp: the camera's frames have their own sizes")
-    link, close = _open_link(args, console)
+    link, close = open_link(args, console, WaitingFdLink, "Chirp ")
     server = ChirpServer(link, device)
     thread = threading.Thread(target=server.serve, daemon=True)
     thread.start()

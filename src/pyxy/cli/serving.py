@@ -1,0 +1,54 @@
+"""Where ``pyxy emulate`` serves: a new pseudo-terminal (``--pty``) or a real serial port (``--port``).
+
+Data flow::
+
+    --pty  --os.openpty, raw mode--> the slave's path on stdout (a JSON record with --json);
+           the master wrapped in the caller's link class (Pixy's byte streams
+           drop what the host does not read; Chirp's waits for it)
+    --port --SerialLink(port, baud)--> the link
+    -> (link, close)
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Callable
+
+from pyxy.cli.console import Console, UsageError
+from pyxy.devices.links import Link, SerialLink
+
+__all__ = ["open_link"]
+
+
+def open_link(
+    args: argparse.Namespace, console: Console, pty_link: Callable[[int], Link], serving: str = ""
+) -> tuple[Link, Callable[[], None]]:
+    """The link ``args`` asks for (``args.pty``, else ``args.port`` at ``args.baud``) and how to close it.
+
+    ``pty_link`` wraps the pty master's descriptor; ``serving`` names what is
+    served in the ``--port`` message (``"Chirp "``).
+    """
+    if args.pty:
+        master, slave = os.openpty()
+        import tty  # POSIX only (termios): imported on the --pty path, so `pyxy --help` works on Windows
+
+        tty.setraw(slave)  # raw bytes for any program, even one that does not configure the port
+        if console.json:
+            console.record({"event": "pty", "path": os.ttyname(slave)})
+        else:
+            sys.stdout.write(os.ttyname(slave) + "\n")
+        sys.stdout.flush()
+
+        def close() -> None:
+            os.close(master)
+            os.close(slave)
+
+        return pty_link(master), close
+    try:
+        link = SerialLink(args.port, args.baud)
+    except OSError as exc:
+        raise UsageError("--port", str(exc), "check the device name and that no other program has it open") from None
+    console.info(f"serving {serving}on {args.port} at {args.baud} baud")
+    return link, link.close
