@@ -183,26 +183,36 @@ def emulate_verb(args: argparse.Namespace, console: Console) -> int:
     sigs = load_signatures(args.signatures, console=console)
     frames = _Frames(args.source)
     pipeline = Pipeline(sigs, channels=frames.channels, rules=args.rules)
-    link, close = open_link(args, console, FdLink, "")
     device = Pixy2Device(resolution=size, fps=fps) if wire is None else None
+    tracker = Tracker(pipeline, frame_size=size)
+
+    def show(frame: np.ndarray) -> None:
+        assert device is not None
+        rgb = frame[..., ::-1] if frames.channels == "bgr" else frame
+        if device.program == "line_tracking":
+            device.new_line_frame(rgb)  # Pixy2's line program, pyxy.line.pixy2
+        else:
+            device.new_frame(tracker.process(frame), image=rgb)
+
+    done = 0
+    if device is not None:
+        # The camera sees the source before its link is announced, so a host
+        # that connects at once gets the source's blocks, not an empty frame.
+        show(_scaled(frames.next(), size))
+        done = 1
+    link, close = open_link(args, console, FdLink, "")
     server = Pixy2Server(link, device) if device is not None else None
     streamer = Pixy1Streamer(link, wire, baudrate=args.baud, fps=fps) if wire is not None else None
     thread = threading.Thread(target=server.serve, daemon=True) if server is not None else None
     if thread is not None:
         thread.start()
-    tracker = Tracker(pipeline, frame_size=size)
-    done = 0
     start = last_status = time.monotonic()
     last_requests = 0
     try:
         while args.frames is None or done < args.frames:
             frame = _scaled(frames.next(), size)
             if device is not None:
-                rgb = frame[..., ::-1] if frames.channels == "bgr" else frame
-                if device.program == "line_tracking":
-                    device.new_line_frame(rgb)  # Pixy2's line program, pyxy.line.pixy2
-                else:
-                    device.new_frame(tracker.process(frame), image=rgb)
+                show(frame)
             else:
                 assert streamer is not None
                 streamer.send_frame(pipeline.process(frame))

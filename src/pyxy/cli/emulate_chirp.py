@@ -116,11 +116,14 @@ def emulate_chirp(args: argparse.Namespace, console: Console, frames: _Frames) -
     fps = PIXY2_FPS if device.pixy2 else PIXY1_FPS
     if args.size is not None:
         console.warn("--size is ignored with --protocol chirp: the camera's frames have their own sizes")
+    # The camera sees the source before its link is announced, so a host that
+    # connects at once grabs the source, not the device's start-up pattern.
+    device.new_frame(frames.next(), frames.channels)
     link, close = open_link(args, console, WaitingFdLink, "Chirp ")
     server = ChirpServer(link, device)
     thread = threading.Thread(target=server.serve, daemon=True)
     thread.start()
-    done = 0
+    done = 1
     start = last_status = time.monotonic()
     try:
         while args.frames is None or done < args.frames:
