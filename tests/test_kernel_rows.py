@@ -12,10 +12,12 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from numba import njit
 
 import pyxy
 from conftest import ASTRONAUT, DATA, load_rgb
 from pyxy._kernels import blobs as kb
+from pyxy._kernels import simd
 from pyxy.color import H_DIV, S_DIV
 
 
@@ -66,29 +68,29 @@ def naive_runs(classes: list[int], min_run: int) -> list[tuple[int, int, int]]:
 
 def row_runs(classes: list[int], min_run: int, x0: int = 0) -> list[tuple[int, int, int]]:
     n = len(classes)
-    buf = np.full(kb.row_stride(n), 255, np.uint8)
-    buf[:n] = classes
+    buf = np.full(kb.class_room(n), 255, np.uint8)  # junk around the row: the run finder must overwrite it
+    buf[kb.CLASS_LEAD : kb.CLASS_LEAD + n] = classes
     room = n // min_run + 2
     starts, ends, sigs = (np.full(room, -9, np.int64) for _ in range(3))
-    count = kb._row_runs(buf, buf.view(np.uint64), n, x0, min_run, starts, ends, sigs)
+    count = kb._row_runs(buf, n, x0, min_run, starts, ends, sigs)
     return [
         (int(a) - x0, int(b) - x0, int(c)) for a, b, c in zip(starts[:count], ends[:count], sigs[:count], strict=True)
     ]
 
 
 @given(
-    classes=st.lists(st.integers(0, 7), min_size=1, max_size=70),
+    classes=st.lists(st.integers(0, 7), min_size=1, max_size=140),
     stretch=st.integers(1, 9),
     min_run=st.integers(1, 4),
     x0=st.integers(0, 9),
 )
 def test_row_runs_equal_a_byte_loop(classes: list[int], stretch: int, min_run: int, x0: int) -> None:
-    classes = [c for c in classes for _ in range(stretch)]  # long stretches skip whole words
+    classes = [c for c in classes for _ in range(stretch)]  # long stretches skip whole 64-pixel steps
     assert row_runs(classes, min_run, x0) == naive_runs(classes, min_run)
 
 
 def test_row_runs_see_a_boundary_in_every_byte_of_a_word() -> None:
-    for width in (1, 7, 8, 9, 16, 17, 63, 64, 65):
+    for width in (1, 7, 8, 9, 16, 17, 63, 64, 65, 127, 128, 129):
         for at in range(width):
             for before, after in ((0, 3), (5, 0), (2, 6)):
                 classes = [before] * at + [after] * (width - at)
@@ -138,3 +140,37 @@ def test_classification_tables_are_the_boxes() -> None:
     pipeline = pyxy.Pipeline(pyxy.sample.astronaut_signatures())
     assert pipeline.table_nbytes == 3 * 7
     assert pyxy.Pipeline(pyxy.SignatureSet()).table_nbytes == 0
+
+
+# --------------------------------------------------------------------------- _kernels.simd
+
+
+@njit(cache=False)
+def _compiled_change_mask(row: np.ndarray, x: int) -> np.uint64:
+    return simd.change_mask64(row, x)
+
+
+@njit(cache=False)
+def _compiled_trailing_zeros(word: np.uint64) -> int:
+    return simd.trailing_zeros(word)
+
+
+@given(row=st.lists(st.integers(0, 255), min_size=65, max_size=200), data=st.data())
+def test_the_compiled_change_mask_is_the_python_one(row: list[int], data: st.DataObject) -> None:
+    buf = np.array(row, np.uint8)
+    x = data.draw(st.integers(1, len(row) - 64))
+    assert int(_compiled_change_mask(buf, x)) == int(simd.change_mask64(buf, x))
+
+
+def test_the_change_mask_sees_each_of_its_64_bits() -> None:
+    for at in range(64):
+        buf = np.zeros(80, np.uint8)
+        buf[1 + at :] = 7
+        assert int(_compiled_change_mask(buf, 1)) == 1 << at
+        assert int(simd.change_mask64(buf, 1)) == 1 << at
+
+
+@given(st.integers(1, 2**64 - 1))
+def test_the_compiled_trailing_zeros_are_the_python_ones(word: int) -> None:
+    expected = (word & -word).bit_length() - 1
+    assert _compiled_trailing_zeros(np.uint64(word)) == expected == simd.trailing_zeros(np.uint64(word))

@@ -100,14 +100,14 @@ def naive_runs(classes: list[int], min_run: int) -> list[tuple[int, int, int]]:
 
 
 @SMALL
-@given(classes=st.lists(st.integers(0, 3), min_size=1, max_size=40), min_run=st.integers(1, 4), x0=st.integers(0, 9))
+@given(classes=st.lists(st.integers(0, 3), min_size=1, max_size=70), min_run=st.integers(1, 4), x0=st.integers(0, 9))
 def test_row_runs_equal_the_byte_loop(classes: list[int], min_run: int, x0: int) -> None:
     n = len(classes)
-    buf = np.full(kb.row_stride(n), 255, np.uint8)
-    buf[:n] = classes
+    buf = np.full(kb.class_room(n), 255, np.uint8)
+    buf[kb.CLASS_LEAD : kb.CLASS_LEAD + n] = classes
     room = n // min_run + 2
     starts, ends, sigs = (np.full(room, -9, np.int64) for _ in range(3))
-    count = kb._row_runs(buf, buf.view(np.uint64), n, x0, min_run, starts, ends, sigs)
+    count = kb._row_runs(buf, n, x0, min_run, starts, ends, sigs)
     got = [(int(a) - x0, int(b) - x0, int(c)) for a, b, c in zip(starts, ends, sigs, strict=True)][:count]
     assert got == naive_runs(classes, min_run)
 

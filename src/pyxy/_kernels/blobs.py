@@ -106,6 +106,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from pyxy._kernels.simd import change_mask64, trailing_zeros
+
 #: One blob as the kernels report it: ``struct pyxy_blob`` of the C kernel
 #: (``native/include/pyxy.h``, built with PYXY_MOMENTS=1), 64 bytes.
 #: Coordinates are pixels of the whole frame; ``first = y * frame_width + x``
@@ -153,11 +155,21 @@ def row_stride(cols):
     return (cols + 15) // 8 * 8
 
 
+#: Bytes before a row's first class in the class buffer (the run finder reads the byte before each pixel).
+CLASS_LEAD = 8
+
+
+@njit(cache=True, nogil=True)
+def class_room(cols):
+    """Bytes of the class buffer for rows of ``cols`` pixels: the lead, then whole 64-pixel steps."""
+    return CLASS_LEAD + (cols + 63) // 64 * 64
+
+
 @njit(cache=True, nogil=True)
 def row_bytes_size(cols):
     """Length of the ``row_bytes`` scratch (uint8) of :func:`find_band` for ``cols`` pixels a row:
     H, S, V and the classes."""
-    return 4 * row_stride(cols)
+    return 3 * row_stride(cols) + class_room(cols)
 
 
 @njit(cache=True, nogil=True)
@@ -314,12 +326,16 @@ def _row_clear(out, n):
 
 @njit(cache=True, nogil=True, inline="always")
 def _row_views(row_bytes, stride):
-    """The row buffers in ``row_bytes`` (uint8[>= 4 stride]): H, S, V and the classes."""
+    """The row buffers in ``row_bytes`` (:func:`row_bytes_size`): H, S, V and the class buffer.
+
+    A row's classes are written from ``CLASS_LEAD`` on in the class buffer
+    (``classes[CLASS_LEAD:]``), as :func:`_row_runs` reads them.
+    """
     return (
         row_bytes[0:stride],
         row_bytes[stride : 2 * stride],
         row_bytes[2 * stride : 3 * stride],
-        row_bytes[3 * stride : 4 * stride],
+        row_bytes[3 * stride :],
     )
 
 
@@ -368,53 +384,43 @@ def classify_frame(frame, boxes, bgr, out):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _row_runs(classes, words, n, x0, min_run, starts, ends, sigs):
-    """The kept runs of ``classes[:n]``: maximal stretches of one non-zero class, at least ``min_run`` long.
+def _row_runs(row, n, x0, min_run, starts, ends, sigs):
+    """The kept runs of a row's classes: maximal stretches of one non-zero class, at least ``min_run`` long.
 
+    ``row`` is the class buffer of :func:`_row_views`: pixel ``x``'s class
+    at ``row[CLASS_LEAD + x]``, with room for :func:`class_room` bytes; the
+    byte before the first pixel and those after the last are overwritten.
     Writes each run's first and last column (plus ``x0``) and its class to
     ``starts``, ``ends``, ``sigs`` (each with room for ``n // min_run + 2``
     entries: one more than can be kept) and returns how many.
 
-    ``words`` is ``classes`` viewed as uint64 (its length a multiple of 8
-    bytes, at least ``n + 1``); the bytes past ``n`` are overwritten. A word
-    XOR-ed with itself shifted by one pixel is zero where its 8 pixels
-    continue the previous one's class, so most words cost one test; in the
-    others each boundary is found with bit arithmetic rather than a branch
-    per pixel (4x faster on photographs than a byte loop behind the same
-    word test). At each boundary the stretch that ends there is written
-    whatever it is, and the count advances only when it is kept, so keeping
-    or dropping costs no branch either.
+    The classes are read 64 pixels per step as a mask of the pixels whose
+    class differs from the one before (:func:`pyxy._kernels.simd.change_mask64`),
+    and each boundary is found from the mask's lowest set bit, so a step
+    costs one test and a few instructions per boundary (a photograph's
+    320-pixel row has about 14). At each boundary the stretch that ends
+    there is written whatever it is, and the count advances only when it
+    is kept, so keeping or dropping costs no branch either.
     """
-    last = classes[n - 1]
-    n_words = (n + 7) >> 3
-    for x in range(n, n_words << 3):
-        classes[x] = last
+    first = row[CLASS_LEAD]
+    row[CLASS_LEAD - 1] = first  # pixel 0 continues "itself": the first boundary is inside the row
+    last = row[CLASS_LEAD + n - 1]
+    for x in range(CLASS_LEAD + n, CLASS_LEAD + ((n + 63) >> 6 << 6)):
+        row[x] = last
     count = 0
     run_start = 0
-    run_sig = np.int64(classes[0])
-    carry = np.uint64(classes[0])  # pixel 0 continues "itself": the first boundary is inside the row
-    low7 = np.uint64(0x7F7F7F7F7F7F7F7F)
-    high = np.uint64(0x8080808080808080)
-    for i in range(n_words):
-        w = words[i]
-        changed = w ^ ((w << np.uint64(8)) | carry)
-        carry = w >> np.uint64(56)
-        if changed == 0:
-            continue
-        # High bit of each byte that differs from the byte before it.
-        flags = (((changed & low7) + low7) | changed) & high
-        while flags != 0:
-            lowest = flags & (~flags + np.uint64(1))
-            # lowest = 0x80 << 8k; (1 << 8k) * 0x0001020304050607 has k in its top byte.
-            k = np.int64(((lowest >> np.uint64(7)) * np.uint64(0x0001020304050607)) >> np.uint64(56))
-            x = (i << 3) + int(k)
+    run_sig = np.int64(first)
+    for base in range(0, n, 64):
+        changed = change_mask64(row, CLASS_LEAD + base)
+        while changed != 0:
+            x = base + trailing_zeros(changed)
             starts[count] = x0 + run_start
             ends[count] = x0 + x - 1
             sigs[count] = run_sig
             count += (run_sig != 0) & (x - run_start >= min_run)
             run_start = x
-            run_sig = np.int64((w >> np.uint64(8 * k)) & np.uint64(0xFF))
-            flags ^= lowest
+            run_sig = np.int64(row[CLASS_LEAD + x])
+            changed &= changed - np.uint64(1)
     starts[count] = x0 + run_start
     ends[count] = x0 + n - 1
     sigs[count] = run_sig
@@ -523,7 +529,7 @@ def find_band(
     flat = frame.reshape(frame.shape[0] * cols * 3)
     stride = row_stride(width)
     h, s, v, classes = _row_views(row_bytes, stride)
-    words = classes.view(np.uint64)
+    row_classes = classes[CLASS_LEAD:]
     max_runs = width // min_run + 1
     pool = 3 * max_runs + 2
     # The scratch, carved in the order work_size counts it. Runs of the
@@ -567,9 +573,9 @@ def find_band(
         n_merged = 0
         if y < y1:
             first = (y * cols + x0) * 3
-            classify_row(flat[first : first + 3 * width], width, bgr, boxes, h, s, v, classes)
+            classify_row(flat[first : first + 3 * width], width, bgr, boxes, h, s, v, row_classes)
             n_cur = _row_runs(
-                classes, words, width, x0, min_run, r_start[curo : curo + run_room], r_end[curo : curo + run_room],
+                classes, width, x0, min_run, r_start[curo : curo + run_room], r_end[curo : curo + run_room],
                 r_sig[curo : curo + run_room],
             )  # fmt: skip
             j = 0
