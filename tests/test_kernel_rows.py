@@ -17,7 +17,6 @@ from numba import njit
 import pyxy
 from conftest import ASTRONAUT, DATA, load_rgb
 from pyxy._kernels import blobs as kb
-from pyxy._kernels import simd
 from pyxy.color import H_DIV, S_DIV
 
 
@@ -142,24 +141,24 @@ def test_classification_tables_are_the_boxes() -> None:
     assert pyxy.Pipeline(pyxy.SignatureSet()).table_nbytes == 0
 
 
-# --------------------------------------------------------------------------- _kernels.simd
+# --------------------------------------------------------------------------- the change mask and trailing zeros
 
 
 @njit(cache=False)
 def _compiled_change_mask(row: np.ndarray, x: int) -> np.uint64:
-    return simd.change_mask64(row, x)
+    return kb.change_mask64(row, x)
 
 
 @njit(cache=False)
 def _compiled_trailing_zeros(word: np.uint64) -> int:
-    return simd.trailing_zeros(word)
+    return kb.trailing_zeros(word)
 
 
 @given(row=st.lists(st.integers(0, 255), min_size=65, max_size=200), data=st.data())
 def test_the_compiled_change_mask_is_the_python_one(row: list[int], data: st.DataObject) -> None:
     buf = np.array(row, np.uint8)
     x = data.draw(st.integers(1, len(row) - 64))
-    assert int(_compiled_change_mask(buf, x)) == int(simd.change_mask64(buf, x))
+    assert int(_compiled_change_mask(buf, x)) == int(kb.change_mask64(buf, x))
 
 
 def test_the_change_mask_sees_each_of_its_64_bits() -> None:
@@ -167,10 +166,10 @@ def test_the_change_mask_sees_each_of_its_64_bits() -> None:
         buf = np.zeros(80, np.uint8)
         buf[1 + at :] = 7
         assert int(_compiled_change_mask(buf, 1)) == 1 << at
-        assert int(simd.change_mask64(buf, 1)) == 1 << at
+        assert int(kb.change_mask64(buf, 1)) == 1 << at
 
 
 @given(st.integers(1, 2**64 - 1))
 def test_the_compiled_trailing_zeros_are_the_python_ones(word: int) -> None:
     expected = (word & -word).bit_length() - 1
-    assert _compiled_trailing_zeros(np.uint64(word)) == expected == simd.trailing_zeros(np.uint64(word))
+    assert _compiled_trailing_zeros(np.uint64(word)) == expected == kb.trailing_zeros(np.uint64(word))

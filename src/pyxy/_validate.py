@@ -49,6 +49,9 @@ def describe(value: Any) -> str:
     return f"{type(value).__name__} {text}"
 
 
+_UINT8 = np.dtype(np.uint8)
+
+
 def check_frame(frame: Any, name: str = "frame") -> np.ndarray:
     """Return ``frame`` as a C-contiguous H x W x 3 ``uint8`` array.
 
@@ -56,14 +59,20 @@ def check_frame(frame: Any, name: str = "frame") -> np.ndarray:
     made only when the memory is not C-contiguous); frames with zero rows or
     columns are valid and simply contain nothing.
     """
-    if not isinstance(frame, np.ndarray):
-        raise FrameTypeError(f"{name} must be a numpy array of shape (H, W, 3) and dtype uint8, got {describe(frame)}")
-    if isinstance(frame, np.ma.MaskedArray):
-        raise FrameTypeError(
-            f"{name} must be a plain numpy array, got a masked array: pyxy would ignore its mask; "
-            f"pass {name}.filled(0) to blank the masked pixels, or {name}.data to use them"
-        )
-    if frame.dtype != np.uint8:
+    # The common case (a plain uint8 ndarray) is decided by identity tests:
+    # after the caches are evicted, numpy's dtype comparison and the masked
+    # array lookup each cost microseconds, more than the frame's checks.
+    if type(frame) is not np.ndarray:
+        if not isinstance(frame, np.ndarray):
+            raise FrameTypeError(
+                f"{name} must be a numpy array of shape (H, W, 3) and dtype uint8, got {describe(frame)}"
+            )
+        if isinstance(frame, np.ma.MaskedArray):
+            raise FrameTypeError(
+                f"{name} must be a plain numpy array, got a masked array: pyxy would ignore its mask; "
+                f"pass {name}.filled(0) to blank the masked pixels, or {name}.data to use them"
+            )
+    if frame.dtype is not _UINT8 and frame.dtype != np.uint8:
         raise FrameTypeError(
             f"{name} must have dtype uint8 (8-bit colour levels), got dtype {frame.dtype}; "
             "convert with frame.astype(np.uint8) after scaling to 0..255"

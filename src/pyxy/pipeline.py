@@ -405,10 +405,12 @@ class Pipeline:
             return _backend.native_find_blobs(
                 state.table, state.signatures, frame, min_run, min_area, x0, x1, y0, y1, out
             )
-        threads = min(self._threads, y1 - y0, numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
-        bands = _kb.band_count(y1 - y0, threads)
-        if threads > 1 and _banded_bytes(y1 - y0, x1 - x0, bands, min_run, min_area) > BANDED_BUDGET:
-            threads = 1  # the bands' buffers are sized for their worst case: too big, so one pass, the same blobs
+        threads = 1
+        if self._threads > 1:  # (one thread, the common case, skips the band arithmetic)
+            threads = min(self._threads, y1 - y0, numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
+            bands = _kb.band_count(y1 - y0, threads)
+            if threads > 1 and _banded_bytes(y1 - y0, x1 - x0, bands, min_run, min_area) > BANDED_BUDGET:
+                threads = 1  # the bands' buffers are sized for their worst case: too big, so one pass, the same blobs
         if threads > 1:
             # Threads for this call only: the caller's numba setting is restored.
             before = numba.get_num_threads()

@@ -7,7 +7,7 @@ Data flow, per row (no full-frame mask or label image exists)::
         pixel's signature 0..7 (a row buffer, in cache), from its exact
         OpenCV HSV_FULL levels (max, max - min and the hue numerator, then
         one division), boxes tested highest slot first
-    C --_row_segments, 8 pixels per step where nothing changes--> segments
+    C --_row_runs, 64 pixels per step (a change mask, its set bits)--> segments
         (maximal stretches of one signature, 0 included)
     segments --drop signature 0 and runs shorter than min_run--> runs
     runs x runs of the previous row --same signature, shared column--> union-find
@@ -74,11 +74,16 @@ o[x]; o[x] = a if ok else cur``, never ``a if ok else o[x]``), and explicit
 int32/int16 casts after each operation (numba widens integer arithmetic to
 int64, which halves the lanes).
 
-**Runs.** The class row is read 8 pixels at a time as a uint64; a word
-whose pixels all continue the one before holds no boundary and costs one
-test (a 320-pixel row of a photograph has about 14 boundaries); the
-boundaries in the other words are found with bit arithmetic, and a run is
-kept or dropped (signature 0, shorter than ``min_run``) without a branch.
+**Runs.** The class row is read 64 pixels per step as a mask of the
+pixels whose class differs from the one before (:func:`change_mask64`: one
+vector compare packed into a word); a step with no boundary costs one test,
+and each boundary is found from the mask's lowest set bit (a 320-pixel row
+of a photograph has about 14 boundaries). A run is kept or dropped
+(signature 0, shorter than ``min_run``) without a branch. Against the
+previous form, which read 8 pixels per step as a uint64 and found their
+boundaries with byte arithmetic, the runs alone took 0.70-0.76x the time
+(astronaut, 320x200 and 640x400, interleaved in one process), and the whole
+kernel about 0.92x at 320x200.
 
 **Assembly.** Each blob lives in a *slot* of a small pool while it is open.
 A run that touches no run of the previous row opens a slot; a run that
@@ -103,10 +108,12 @@ an angle (0 here; the colour-code stage fills it for code blocks).
 
 from __future__ import annotations
 
-import numpy as np
-from numba import njit, prange
+from typing import Any
 
-from pyxy._kernels.simd import change_mask64, trailing_zeros
+import numpy as np
+from llvmlite import ir
+from numba import njit, prange, types
+from numba.extending import intrinsic, overload
 
 #: One blob as the kernels report it: ``struct pyxy_blob`` of the C kernel
 #: (``native/include/pyxy.h``, built with PYXY_MOMENTS=1), 64 bytes.
@@ -208,6 +215,88 @@ def band_capacity(rows, cols, min_run, min_area):
     :func:`output_capacity` allows, plus border blobs (one per run on the
     band's top and bottom rows) which may be smaller than ``min_area``."""
     return rows * cols // max(min_run, min_area, 1) + 2 * (cols // min_run + 1) + 2
+
+
+# --------------------------------------------------------------------------- two bit operations in LLVM IR
+#
+# numba offers neither, so they are written as LLVM IR: the change mask is
+# two unaligned 64-byte loads and one vector compare whose lanes are packed
+# into a word (vpcmpeqb and vpmovmskb on x86, twice with AVX2; LLVM's
+# portable <64 x i1> to i64 bitcast elsewhere, NEON included), the count is
+# llvm.cttz (tzcnt). Each is also a plain Python function of the same
+# meaning, which runs when numba's JIT is disabled (the no-JIT coverage run)
+# and which the tests hold the compiled form to. They live here, not in a
+# module of their own, because numba's on-disk cache of a kernel is not
+# invalidated when a callee in another module changes.
+
+
+def change_mask64(row: np.ndarray, x: int) -> np.uint64:
+    """Bit ``i`` (0..63) set where ``row[x + i] != row[x + i - 1]``; reads ``row[x - 1 : x + 64]``.
+
+    ``row`` is a C-contiguous uint8 array; ``x >= 1`` and ``x + 64 <=
+    len(row)`` are the caller's to ensure (the compiled form does not
+    check bounds).
+    """
+    mask = 0
+    for i in range(64):
+        if row[x + i] != row[x + i - 1]:
+            mask |= 1 << i
+    return np.uint64(mask)
+
+
+def trailing_zeros(word: np.uint64) -> int:
+    """The index of the lowest set bit of ``word`` (64 for 0)."""
+    value = int(word)
+    return (value & -value).bit_length() - 1 if value else 64
+
+
+@intrinsic
+def _change_mask64(typingctx: Any, row: Any, x: Any) -> Any:  # pragma: no cover - compiled
+    if not (isinstance(row, types.Array) and row.dtype == types.uint8 and isinstance(x, types.Integer)):
+        return None
+    signature = types.uint64(row, x)
+
+    def codegen(context: Any, builder: Any, sig: Any, args: Any) -> Any:
+        array = context.make_array(sig.args[0])(context, builder, args[0])
+        index = context.cast(builder, args[1], sig.args[1], types.intp)
+        lanes = ir.VectorType(ir.IntType(8), 64)
+        here = builder.gep(array.data, [index])
+        before = builder.gep(here, [ir.Constant(index.type, -1)])
+        a = builder.load(builder.bitcast(here, lanes.as_pointer()), align=1)
+        b = builder.load(builder.bitcast(before, lanes.as_pointer()), align=1)
+        return builder.bitcast(builder.icmp_unsigned("!=", a, b), ir.IntType(64))
+
+    return signature, codegen
+
+
+@intrinsic
+def _trailing_zeros(typingctx: Any, word: Any) -> Any:  # pragma: no cover - compiled
+    if not isinstance(word, types.Integer):
+        return None
+    signature = types.int64(types.uint64)
+
+    def codegen(context: Any, builder: Any, sig: Any, args: Any) -> Any:
+        i64 = ir.IntType(64)
+        fn = builder.module.declare_intrinsic("llvm.cttz", [i64], ir.FunctionType(i64, [i64, ir.IntType(1)]))
+        return builder.call(fn, [args[0], ir.Constant(ir.IntType(1), 0)])
+
+    return signature, codegen
+
+
+@overload(change_mask64, inline="always")
+def _change_mask64_impl(row: Any, x: Any) -> Any:  # pragma: no cover - compiled
+    def impl(row: Any, x: Any) -> Any:
+        return _change_mask64(row, x)
+
+    return impl
+
+
+@overload(trailing_zeros, inline="always")
+def _trailing_zeros_impl(word: Any) -> Any:  # pragma: no cover - compiled
+    def impl(word: Any) -> Any:
+        return _trailing_zeros(word)
+
+    return impl
 
 
 # --------------------------------------------------------------------------- one row's classes
@@ -395,7 +484,7 @@ def _row_runs(row, n, x0, min_run, starts, ends, sigs):
     entries: one more than can be kept) and returns how many.
 
     The classes are read 64 pixels per step as a mask of the pixels whose
-    class differs from the one before (:func:`pyxy._kernels.simd.change_mask64`),
+    class differs from the one before (:func:`change_mask64`),
     and each boundary is found from the mask's lowest set bit, so a step
     costs one test and a few instructions per boundary (a photograph's
     320-pixel row has about 14). At each boundary the stretch that ends
