@@ -170,6 +170,18 @@ class Blocks(Sequence[Block]):
         self._array = array
 
     @classmethod
+    def _trusted(cls, array: np.ndarray) -> Blocks:
+        """Wrap a new 1-D ``BLOCK_DTYPE`` array from pyxy's own kernels, without the checks of ``__init__``.
+
+        A frame's blocks come through here: the checks' dtype comparison
+        costs several microseconds once the caches are evicted.
+        """
+        blocks = cls.__new__(cls)
+        array.flags.writeable = False
+        blocks._array = array
+        return blocks
+
+    @classmethod
     def from_blocks(cls, blocks: Iterable[Block]) -> Blocks:
         """Build a Blocks from Block objects (for example decoded ones)."""
         items = list(blocks)

@@ -44,6 +44,9 @@ from pyxy.signatures import SignatureSet, as_signature_set
 
 __all__ = ["Pipeline", "select_blocks"]
 
+#: The selection kernel's dtype argument (it allocates the blocks itself).
+_NO_BLOCKS = np.empty(0, BLOCK_DTYPE)
+
 
 def select_blocks(
     raw: np.ndarray,
@@ -67,10 +70,8 @@ def select_blocks(
 
 def _selected(raw: np.ndarray, max_blocks: int | None, signature_cap: int, orientation: bool) -> Blocks:
     """:func:`select_blocks` on a contiguous record array, the per-signature cap already -1 for none."""
-    n = len(raw)
-    out = np.empty(n if max_blocks is None else min(n, max_blocks), BLOCK_DTYPE)
-    k = _ks.select_blocks(raw, n, -1 if max_blocks is None else max_blocks, signature_cap, orientation, out)
-    return Blocks(out[:k])
+    cap = -1 if max_blocks is None else max_blocks
+    return Blocks._trusted(_ks.selected_blocks(raw, len(raw), cap, signature_cap, orientation, _NO_BLOCKS))
 
 
 def _check_roi(roi: Any) -> tuple[int, int, int, int] | None:

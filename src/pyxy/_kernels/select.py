@@ -159,3 +159,20 @@ def select_blocks(raw, n, max_blocks, max_per_signature, orientation, out):
         block["elongation"] = 1.0 - minor / major if major > 0 else 0.0
         k += 1
     return k
+
+
+@njit(cache=True, nogil=True)
+def selected_blocks(raw, n, max_blocks, max_per_signature, orientation, like):
+    """:func:`select_blocks` into a new array of ``like``'s dtype (``BLOCK_DTYPE``), returned.
+
+    The array is allocated here: numba's allocation and its hand-over to
+    Python cost less than ``np.empty`` of a structured dtype in the caller,
+    above all after the caches are evicted (about 3 µs a frame less back to
+    back, and 15-20 µs less after a 32 MB write, measured on the astronaut
+    photograph at 320x200). The dtype comes from ``like`` (an empty
+    ``BLOCK_DTYPE`` array) rather than a module global, so numba's on-disk
+    cache follows a change of it.
+    """
+    out = np.empty(n if max_blocks < 0 else min(n, max_blocks), like.dtype)
+    k = select_blocks(raw, n, max_blocks, max_per_signature, orientation, out)
+    return out[:k]
