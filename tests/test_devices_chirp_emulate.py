@@ -18,7 +18,8 @@ import pytest
 
 from pyxy import sample
 from pyxy.devices import SerialLink
-from pyxy.devices.chirp import SENSOR_SHAPE, ChirpCamera, Pixy1, pixy2_over_chirp
+from pyxy.devices.camera import SENSOR_SHAPE, ChirpCamera, Pixy1
+from pyxy.devices.chirp import pixy2_over_chirp
 from pyxy.devices.chirp_server import ChirpDevice, bggr, firmware_to_pixy2
 from pyxy.errors import DeviceError
 from pyxy.firmware import FirmwareSignature, Pipeline, mosaic, teach_frame, teach_region

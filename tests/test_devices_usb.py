@@ -1,4 +1,4 @@
-"""Tests for pyxy.devices.usb and pyxy.devices.chirp: the USB link and the Chirp host, through pyusb itself.
+"""Tests for pyxy.devices.usb, .chirp and .camera: the USB link, the Chirp host and the camera, through pyusb itself.
 
 pyusb runs unmodified on top of ``tests/usb_backend.PixyBackend``, a pyusb
 backend that emulates the camera's USB device (descriptors, bulk endpoints,
@@ -20,8 +20,8 @@ pytest.importorskip("usb.core")
 
 from pyxy import Block, Blocks
 from pyxy.devices import Pixy2
+from pyxy.devices.camera import ChirpCamera
 from pyxy.devices.chirp import (
-    ChirpCamera,
     ChirpHost,
     SerPacketLink,
     blocks_from_xdata,
@@ -390,7 +390,7 @@ def test_chirp_host_over_a_byte_stream() -> None:
 
 def test_pixy1_client_over_usb() -> None:
     from pyxy import sample
-    from pyxy.devices.chirp import Pixy1
+    from pyxy.devices.camera import Pixy1
     from pyxy.firmware import mosaic, teach_frame, teach_region
 
     camera = EmulatedPixy(model=ChirpDevice(pixy2=False))

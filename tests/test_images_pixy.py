@@ -23,7 +23,8 @@ import pyxy
 from pyxy import sample
 from pyxy.cli import main
 from pyxy.devices import SerialLink
-from pyxy.devices.chirp import ChirpCamera, ChirpHost
+from pyxy.devices.camera import ChirpCamera
+from pyxy.devices.chirp import ChirpHost
 
 IMAGE = str(resources.files("pyxy") / "data" / "astronaut.png")
 

@@ -213,7 +213,8 @@ class _PixyCapture:
 
 def _pixy_frames(source: str, limit: int | None) -> Frames:
     """:func:`frames` of a Pixy camera: ``"pixy"`` (USB) or ``"pixy:PORT"`` (a Chirp byte stream)."""
-    from pyxy.devices.chirp import ChirpCamera, ChirpHost
+    from pyxy.devices.camera import ChirpCamera
+    from pyxy.devices.chirp import ChirpHost
     from pyxy.errors import DeviceError
 
     port = source[len(PIXY_SOURCE) + 1 :] if source.startswith(PIXY_SOURCE + ":") else None

@@ -286,7 +286,7 @@ def _trailing_zeros(typingctx: Any, word: Any) -> Any:  # pragma: no cover - com
 @overload(change_mask64, inline="always")
 def _change_mask64_impl(row: Any, x: Any) -> Any:  # pragma: no cover - compiled
     def impl(row: Any, x: Any) -> Any:
-        return _change_mask64(row, x)
+        return _change_mask64(row, x)  # type: ignore[call-arg]
 
     return impl
 
@@ -294,7 +294,7 @@ def _change_mask64_impl(row: Any, x: Any) -> Any:  # pragma: no cover - compiled
 @overload(trailing_zeros, inline="always")
 def _trailing_zeros_impl(word: Any) -> Any:  # pragma: no cover - compiled
     def impl(word: Any) -> Any:
-        return _trailing_zeros(word)
+        return _trailing_zeros(word)  # type: ignore[call-arg]
 
     return impl
 

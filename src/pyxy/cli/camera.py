@@ -95,7 +95,8 @@ class Camera:
     """An opened camera: its Chirp host, which model it is, and the client for its blocks."""
 
     def __init__(self, host: Any, pixy2: bool) -> None:
-        from pyxy.devices.chirp import ChirpCamera, Pixy1, SerPacketLink
+        from pyxy.devices.camera import ChirpCamera, Pixy1
+        from pyxy.devices.chirp import SerPacketLink
         from pyxy.devices.pixy2 import Pixy2
 
         self.host = host

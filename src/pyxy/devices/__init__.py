@@ -14,7 +14,8 @@ a missing one raises :class:`pyxy.errors.MissingExtraError` naming the extra.
 
 from __future__ import annotations
 
-from pyxy.devices.chirp import ChirpCamera, ChirpHost, ChirpHostStats, SerPacketLink
+from pyxy.devices.camera import ChirpCamera
+from pyxy.devices.chirp import ChirpHost, ChirpHostStats, SerPacketLink
 from pyxy.devices.exchange import Pixy2Exchange
 from pyxy.devices.links import EXTRAS, PIXY_I2C_ADDRESS, FdLink, I2cLink, Link, LoopbackLink, SerialLink, SpiLink
 from pyxy.devices.pixy1 import Pixy1Reader
