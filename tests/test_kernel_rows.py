@@ -173,3 +173,10 @@ def test_the_change_mask_sees_each_of_its_64_bits() -> None:
 def test_the_compiled_trailing_zeros_are_the_python_ones(word: int) -> None:
     expected = (word & -word).bit_length() - 1
     assert _compiled_trailing_zeros(np.uint64(word)) == expected == kb.trailing_zeros(np.uint64(word))
+
+
+def test_the_compiled_change_mask_refuses_a_strided_row() -> None:
+    from numba.core.errors import TypingError
+
+    with pytest.raises(TypingError):
+        _compiled_change_mask(np.zeros(200, np.uint8)[::2], 1)

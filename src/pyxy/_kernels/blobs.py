@@ -252,7 +252,9 @@ def trailing_zeros(word: np.uint64) -> int:
 
 @intrinsic
 def _change_mask64(typingctx: Any, row: Any, x: Any) -> Any:  # pragma: no cover - compiled
-    if not (isinstance(row, types.Array) and row.dtype == types.uint8 and isinstance(x, types.Integer)):
+    if not (
+        isinstance(row, types.Array) and row.layout == "C" and row.dtype == types.uint8 and isinstance(x, types.Integer)
+    ):  # contiguous only: the loads assume one byte between elements
         return None
     signature = types.uint64(row, x)
 
