@@ -180,3 +180,10 @@ def test_the_compiled_change_mask_refuses_a_strided_row() -> None:
 
     with pytest.raises(TypingError):
         _compiled_change_mask(np.zeros(200, np.uint8)[::2], 1)
+
+
+def test_a_row_of_no_pixels_has_no_runs_and_reads_nothing() -> None:
+    buf = np.full(kb.class_room(0), 255, np.uint8)  # the lead only: there is no pixel 0 to read
+    runs = np.full(2, -9, np.int64)
+    assert kb._row_runs(buf, 0, 0, 1, runs, runs.copy(), runs.copy()) == 0
+    assert (buf == 255).all()

@@ -171,7 +171,7 @@ class Blocks(Sequence[Block]):
 
     @classmethod
     def _trusted(cls, array: np.ndarray) -> Blocks:
-        """Wrap a new 1-D ``BLOCK_DTYPE`` array from pyxy's own kernels, without the checks of ``__init__``.
+        """Wrap a 1-D ``BLOCK_DTYPE`` array from pyxy's own kernels (or a slice of one), without ``__init__``'s checks.
 
         A frame's blocks come through here: the checks' dtype comparison
         costs several microseconds once the caches are evicted.
@@ -217,7 +217,7 @@ class Blocks(Sequence[Block]):
     def __getitem__(self, i: slice) -> Blocks: ...
     def __getitem__(self, i: int | slice) -> Block | Blocks:
         if isinstance(i, slice):
-            return Blocks(self._array[i])
+            return Blocks._trusted(self._array[i])  # a slice of a checked array
         if isinstance(i, bool) or not isinstance(i, (int, np.integer)):
             raise TypeError(f"Blocks indices must be integers or slices, got {type(i).__name__}")
         return _block_from_row(self._array[i].tolist())

@@ -158,7 +158,7 @@ def output_capacity(rows: int, cols: int, min_run: int, min_area: int) -> int:
 
 @njit(cache=True, nogil=True)
 def row_stride(cols):
-    """Bytes per row buffer for rows of ``cols`` pixels: a multiple of 8 with a spare word."""
+    """Bytes per H, S or V row buffer for rows of ``cols`` pixels: a multiple of 8, at least ``cols + 8``."""
     return (cols + 15) // 8 * 8
 
 
@@ -493,6 +493,8 @@ def _row_runs(row, n, x0, min_run, starts, ends, sigs):
     there is written whatever it is, and the count advances only when it
     is kept, so keeping or dropping costs no branch either.
     """
+    if n <= 0:
+        return 0
     first = row[CLASS_LEAD]
     row[CLASS_LEAD - 1] = first  # pixel 0 continues "itself": the first boundary is inside the row
     last = row[CLASS_LEAD + n - 1]

@@ -167,9 +167,9 @@ def selected_blocks(raw, n, max_blocks, max_per_signature, orientation, like):
 
     The array is allocated here: numba's allocation and its hand-over to
     Python cost less than ``np.empty`` of a structured dtype in the caller,
-    above all after the caches are evicted (about 3 µs a frame less back to
-    back, and 15-20 µs less after a 32 MB write, measured on the astronaut
-    photograph at 320x200). The dtype comes from ``like`` (an empty
+    above all after the caches are evicted (about 1.6 µs a frame less back
+    to back, and about 10 µs less after a 32 MB write, with the wrapping in
+    ``Blocks._trusted``; the astronaut photograph at 320x200, in one process). The dtype comes from ``like`` (an empty
     ``BLOCK_DTYPE`` array) rather than a module global, so numba's on-disk
     cache follows a change of it.
     """

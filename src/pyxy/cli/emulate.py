@@ -186,38 +186,34 @@ def emulate_verb(args: argparse.Namespace, console: Console) -> int:
     device = Pixy2Device(resolution=size, fps=fps) if wire is None else None
     tracker = Tracker(pipeline, frame_size=size)
 
-    def show(frame: np.ndarray) -> None:
-        assert device is not None
-        rgb = frame[..., ::-1] if frames.channels == "bgr" else frame
-        if device.program == "line_tracking":
-            device.new_line_frame(rgb)  # Pixy2's line program, pyxy.line.pixy2
-        else:
-            device.new_frame(tracker.process(frame), image=rgb)
-
-    done = 0
-    if device is not None:
-        # The camera sees the source before its link is announced, so a host
-        # that connects at once gets the source's blocks, not an empty frame.
-        show(_scaled(frames.next(), size))
-        done = 1
-    link, close = open_link(args, console, FdLink, "")
+    link, close, announce = open_link(args, console, FdLink, "")
     server = Pixy2Server(link, device) if device is not None else None
     streamer = Pixy1Streamer(link, wire, baudrate=args.baud, fps=fps) if wire is not None else None
     thread = threading.Thread(target=server.serve, daemon=True) if server is not None else None
-    if thread is not None:
-        thread.start()
+    done = 0
     start = last_status = time.monotonic()
     last_requests = 0
     try:
         while args.frames is None or done < args.frames:
             frame = _scaled(frames.next(), size)
             if device is not None:
-                show(frame)
+                rgb = frame[..., ::-1] if frames.channels == "bgr" else frame
+                if device.program == "line_tracking":
+                    device.new_line_frame(rgb)  # Pixy2's line program, pyxy.line.pixy2
+                else:
+                    device.new_frame(tracker.process(frame), image=rgb)
             else:
                 assert streamer is not None
                 streamer.send_frame(pipeline.process(frame))
                 streamer.poll_commands(0.0)
             done += 1
+            if done == 1:
+                # The camera has seen the source before its link is announced, so a
+                # host that connects at once gets the source's blocks, not an empty frame.
+                announce()
+                if thread is not None:
+                    thread.start()
+                start = last_status = time.monotonic()
             now = time.monotonic()
             if now - last_status >= _STATUS_EVERY_S:
                 last_requests = _status(console, device, streamer, done, now - start, now - last_status, last_requests)
@@ -230,7 +226,8 @@ def emulate_verb(args: argparse.Namespace, console: Console) -> int:
     finally:
         if server is not None and thread is not None:
             server.stop()
-            thread.join(2)
+            if thread.ident is not None:
+                thread.join(2)
         frames.close()
         close()
     _status(console, device, streamer, done, time.monotonic() - start, None, last_requests)

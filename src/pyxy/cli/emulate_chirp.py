@@ -116,19 +116,21 @@ def emulate_chirp(args: argparse.Namespace, console: Console, frames: _Frames) -
     fps = PIXY2_FPS if device.pixy2 else PIXY1_FPS
     if args.size is not None:
         console.warn("--size is ignored with --protocol chirp: the camera's frames have their own sizes")
-    # The camera sees the source before its link is announced, so a host that
-    # connects at once grabs the source, not the device's start-up pattern.
-    device.new_frame(frames.next(), frames.channels)
-    link, close = open_link(args, console, WaitingFdLink, "Chirp ")
+    link, close, announce = open_link(args, console, WaitingFdLink, "Chirp ")
     server = ChirpServer(link, device)
     thread = threading.Thread(target=server.serve, daemon=True)
-    thread.start()
-    done = 1
+    done = 0
     start = last_status = time.monotonic()
     try:
         while args.frames is None or done < args.frames:
             server.new_frame(frames.next(), frames.channels)
             done += 1
+            if done == 1:
+                # The camera has seen the source before its link is announced, so a
+                # host that connects at once grabs the source, not the start-up pattern.
+                announce()
+                thread.start()
+                start = last_status = time.monotonic()
             now = time.monotonic()
             if now - last_status >= _STATUS_EVERY_S:
                 _status(console, server, done, now - start, final=False)
@@ -140,7 +142,8 @@ def emulate_chirp(args: argparse.Namespace, console: Console, frames: _Frames) -
         pass
     finally:
         server.stop()
-        thread.join(2)
+        if thread.ident is not None:
+            thread.join(2)
         frames.close()
         close()
     _status(console, server, done, time.monotonic() - start, final=True)

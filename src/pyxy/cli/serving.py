@@ -6,7 +6,9 @@ Data flow::
            the master wrapped in the caller's link class (Pixy's byte streams
            drop what the host does not read; Chirp's waits for it)
     --port --SerialLink(port, baud)--> the link
-    -> (link, close)
+    -> (link, close, announce): announce() prints the pty's path (or the port
+       it serves on) once the caller is ready for a host, so a host that
+       connects at once finds a camera that has seen its first frame
 """
 
 from __future__ import annotations
@@ -24,31 +26,38 @@ __all__ = ["open_link"]
 
 def open_link(
     args: argparse.Namespace, console: Console, pty_link: Callable[[int], Link], serving: str = ""
-) -> tuple[Link, Callable[[], None]]:
-    """The link ``args`` asks for (``args.pty``, else ``args.port`` at ``args.baud``) and how to close it.
+) -> tuple[Link, Callable[[], None], Callable[[], None]]:
+    """The link ``args`` asks for (``args.pty``, else ``args.port`` at ``args.baud``), its close and its announce.
 
     ``pty_link`` wraps the pty master's descriptor; ``serving`` names what is
-    served in the ``--port`` message (``"Chirp "``).
+    served in the ``--port`` message (``"Chirp "``). Nothing is printed
+    until ``announce()``: a bad ``--port`` is a UsageError at once, and the
+    pty's path appears only when the caller is ready for a host.
     """
     if args.pty:
         master, slave = os.openpty()
         import tty  # POSIX only (termios): imported on the --pty path, so `pyxy --help` works on Windows
 
         tty.setraw(slave)  # raw bytes for any program, even one that does not configure the port
-        if console.json:
-            console.record({"event": "pty", "path": os.ttyname(slave)})
-        else:
-            sys.stdout.write(os.ttyname(slave) + "\n")
-        sys.stdout.flush()
+
+        def announce_pty() -> None:
+            if console.json:
+                console.record({"event": "pty", "path": os.ttyname(slave)})
+            else:
+                sys.stdout.write(os.ttyname(slave) + "\n")
+            sys.stdout.flush()
 
         def close() -> None:
             os.close(master)
             os.close(slave)
 
-        return pty_link(master), close
+        return pty_link(master), close, announce_pty
     try:
         link = SerialLink(args.port, args.baud)
     except OSError as exc:
         raise UsageError("--port", str(exc), "check the device name and that no other program has it open") from None
-    console.info(f"serving {serving}on {args.port} at {args.baud} baud")
-    return link, link.close
+
+    def announce_port() -> None:
+        console.info(f"serving {serving}on {args.port} at {args.baud} baud")
+
+    return link, link.close, announce_port

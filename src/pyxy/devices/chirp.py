@@ -1,4 +1,4 @@
-"""Chirp calls over any pyxy link, Pixy2's serial packets through ``ser_packet``, and the camera's own procedures.
+"""Chirp calls over any pyxy link, and Pixy2's serial packets through ``ser_packet``.
 
 Data flow::
 
@@ -352,7 +352,7 @@ def pixy2_over_chirp(link: Link, *, timeout: float = 1.0) -> Pixy2:
     DeviceTimeout
         No Chirp device answered INIT.
     DeviceError
-        The device has no ``ser_packet`` (a Pixy 1: use :class:`ChirpCamera`).
+        The device has no ``ser_packet`` (a Pixy 1: use :class:`pyxy.devices.camera.ChirpCamera`).
     """
     host = ChirpHost(link, timeout=timeout)
     try:
