@@ -13,13 +13,14 @@ import time
 from collections.abc import Iterator
 from importlib import resources
 
+import cv2
 import numpy as np
 import pytest
 
 from pyxy import sample
 from pyxy.devices import SerialLink
 from pyxy.devices.camera import SENSOR_SHAPE, ChirpCamera, Pixy1
-from pyxy.devices.chirp import pixy2_over_chirp
+from pyxy.devices.chirp import ChirpHost, pixy2_over_chirp
 from pyxy.devices.chirp_server import ChirpDevice, bggr, firmware_to_pixy2
 from pyxy.errors import DeviceError
 from pyxy.firmware import FirmwareSignature, Pipeline, mosaic, teach_frame, teach_region
@@ -253,3 +254,50 @@ def test_pixy1_device_streams_blocks_to_a_connected_host_only() -> None:
     _exchange(device, session, session.enumerate("stop"))
     _exchange(device, session, session.call("stop"))
     assert device.new_frame(frame) is None  # no program, no blocks
+
+
+class _SlowFirstFrame:
+    """A frame source whose first frame takes a while, as a cold numba cache or a camera's first grab does."""
+
+    channels = "rgb"
+
+    def __init__(self, image: np.ndarray, delay: float) -> None:
+        self.image, self.delay, self.given, self.closed = image, delay, 0, False
+
+    def next(self) -> np.ndarray:
+        if self.given == 0:
+            time.sleep(self.delay)
+        self.given += 1
+        return self.image
+
+    def close(self) -> None:
+        self.closed = True
+
+
+def test_the_pty_is_announced_only_once_the_camera_has_seen_its_source(capsys: pytest.CaptureFixture[str]) -> None:
+    # The race behind a flaky grab: a host that connects the moment the path appears must get the source.
+    import threading
+
+    from pyxy.cli.console import Console
+    from pyxy.cli.core import build_parser
+    from pyxy.cli.emulate_chirp import emulate_chirp
+
+    args = build_parser(["emulate"]).parse_args(
+        ["emulate", "--protocol", "chirp", "--source", IMAGE, "--pty", "--frames", "120"]
+    )
+    image = np.ascontiguousarray(cv2.resize(sample.astronaut(), (316, 208), interpolation=cv2.INTER_AREA))
+    frames = _SlowFirstFrame(image, delay=0.5)
+    worker = threading.Thread(target=emulate_chirp, args=(args, Console(quiet=True), frames), daemon=True)
+    worker.start()
+    deadline = time.monotonic() + TIMEOUT
+    path = ""
+    while not path and time.monotonic() < deadline:
+        path = capsys.readouterr().out.strip()
+        time.sleep(0.001)
+    assert path.startswith("/dev/"), "no pty was announced"
+    assert frames.given >= 1, "the pty was announced before the camera had a frame"
+    with ChirpCamera(ChirpHost(SerialLink(path, 115200), timeout=TIMEOUT)) as camera:
+        raw = camera.get_raw_frame().pixels
+    assert np.array_equal(raw, bggr(image))
+    worker.join(TIMEOUT)
+    assert frames.closed

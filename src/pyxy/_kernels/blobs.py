@@ -61,6 +61,14 @@ form in the same process):
 | three boxes tested on stored uint8 H, S, V rows, not in the loop | 21 B | 1.11x (astronaut), 1.06x (rocket) |
 | all seven boxes in the levels loop, the unused ones padded | 21 B | 1.19x with three real boxes |
 
+Where the classification's time goes (the three-box loop over the
+astronaut at 320x200, each part replaced by a trivial stand-in in turn,
+interleaved in one process): the box tests about 19 %, the float32
+division 5 %, and the arithmetic from the levels to H and S with its
+conversions between 8-, 16- and 32-bit and float lanes about 70 %. So a
+faster reciprocal (an estimate and a Newton step) could gain at most 5 %,
+and was not built.
+
 Measure kernels where they are used (``find_band``), not only in a harness
 of their own: the fused loop ran 10-18 % slower in a classification-only
 harness when reached through a per-row helper than when called straight
