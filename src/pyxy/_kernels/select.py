@@ -169,9 +169,10 @@ def selected_blocks(raw, n, max_blocks, max_per_signature, orientation, like):
     Python cost less than ``np.empty`` of a structured dtype in the caller,
     above all after the caches are evicted (about 1.6 µs a frame less back
     to back, and about 10 µs less after a 32 MB write, with the wrapping in
-    ``Blocks._trusted``; the astronaut photograph at 320x200, in one process). The dtype comes from ``like`` (an empty
-    ``BLOCK_DTYPE`` array) rather than a module global, so numba's on-disk
-    cache follows a change of it.
+    ``Blocks._trusted``; the astronaut photograph at 320x200, in one
+    process). The dtype comes from ``like`` (an empty ``BLOCK_DTYPE``
+    array) rather than a module global, so numba's on-disk cache follows a
+    change of it.
     """
     out = np.empty(n if max_blocks < 0 else min(n, max_blocks), like.dtype)
     k = select_blocks(raw, n, max_blocks, max_per_signature, orientation, out)
