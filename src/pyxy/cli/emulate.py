@@ -27,7 +27,6 @@ from __future__ import annotations
 import argparse
 import sys
 import threading
-import time
 from typing import Any
 
 import numpy as np
@@ -36,7 +35,7 @@ from pyxy.cli.console import Console, UsageError
 from pyxy.cli.core import verb
 from pyxy.cli.emulate_chirp import CHIRP_PROTOCOLS, emulate_chirp
 from pyxy.cli.options import add_rules_option
-from pyxy.cli.serving import open_link
+from pyxy.cli.serving import open_link, serve_frames
 from pyxy.cli.signature_files import load_signatures
 from pyxy.devices.emulator import (
     PIXY1_FPS,
@@ -53,7 +52,6 @@ from pyxy.protocol.pixy1 import Wire
 __all__ = ["emulate_verb"]
 
 PROTOCOLS: dict[str, Wire | None] = {"pixy2": None, "pixy1-uart": "uart", "pixy1-spi": "spi", "pixy1-i2c": "i2c"}
-_STATUS_EVERY_S = 1.0
 #: The baud rates --baud takes: the standard UART rates from 1200 to 4 Mbaud (those POSIX and
 #: Linux termios name, and Windows drivers take). Pixy 1's UART offers 9600..230400 in PixyMon.
 BAUD_RATES = (
@@ -190,39 +188,32 @@ def emulate_verb(args: argparse.Namespace, console: Console) -> int:
     server = Pixy2Server(link, device) if device is not None else None
     streamer = Pixy1Streamer(link, wire, baudrate=args.baud, fps=fps) if wire is not None else None
     thread = threading.Thread(target=server.serve, daemon=True) if server is not None else None
-    done = 0
-    start = last_status = time.monotonic()
     last_requests = 0
-    try:
-        while args.frames is None or done < args.frames:
-            frame = _scaled(frames.next(), size)
-            if device is not None:
-                rgb = frame[..., ::-1] if frames.channels == "bgr" else frame
-                if device.program == "line_tracking":
-                    device.new_line_frame(rgb)  # Pixy2's line program, pyxy.line.pixy2
-                else:
-                    device.new_frame(tracker.process(frame), image=rgb)
+
+    def show() -> None:
+        frame = _scaled(frames.next(), size)
+        if device is not None:
+            rgb = frame[..., ::-1] if frames.channels == "bgr" else frame
+            if device.program == "line_tracking":
+                device.new_line_frame(rgb)  # Pixy2's line program, pyxy.line.pixy2
             else:
-                assert streamer is not None
-                streamer.send_frame(pipeline.process(frame))
-                streamer.poll_commands(0.0)
-            done += 1
-            if done == 1:
-                # The camera has seen the source before its link is announced, so a
-                # host that connects at once gets the source's blocks, not an empty frame.
-                announce()
-                if thread is not None:
-                    thread.start()
-                start = last_status = time.monotonic()
-            now = time.monotonic()
-            if now - last_status >= _STATUS_EVERY_S:
-                last_requests = _status(console, device, streamer, done, now - start, now - last_status, last_requests)
-                last_status = now
-            wait = start + done / fps - time.monotonic()
-            if wait > 0:
-                time.sleep(wait)
-    except KeyboardInterrupt:
-        pass
+                device.new_frame(tracker.process(frame), image=rgb)
+        else:
+            assert streamer is not None
+            streamer.send_frame(pipeline.process(frame))
+            streamer.poll_commands(0.0)
+
+    def first() -> None:
+        announce()
+        if thread is not None:
+            thread.start()
+
+    def status(done: int, seconds: float, interval: float) -> None:
+        nonlocal last_requests
+        last_requests = _status(console, device, streamer, done, seconds, interval, last_requests)
+
+    try:
+        done, elapsed = serve_frames(args.frames, fps, show, first, status)
     finally:
         if server is not None and thread is not None:
             server.stop()
@@ -230,7 +221,7 @@ def emulate_verb(args: argparse.Namespace, console: Console) -> int:
                 thread.join(2)
         frames.close()
         close()
-    _status(console, device, streamer, done, time.monotonic() - start, None, last_requests)
+    _status(console, device, streamer, done, elapsed, None, last_requests)
     return 0
 
 

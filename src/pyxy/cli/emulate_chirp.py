@@ -30,7 +30,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from pyxy.cli.console import Console
-from pyxy.cli.serving import open_link
+from pyxy.cli.serving import open_link, serve_frames
 from pyxy.cli.signature_files import read_signature_file
 from pyxy.devices.chirp_server import ChirpDevice, ChirpServer
 from pyxy.devices.emulator import PIXY1_FPS, PIXY2_FPS
@@ -40,7 +40,6 @@ __all__ = ["CHIRP_PROTOCOLS", "WaitingFdLink", "emulate_chirp"]
 
 #: ``--protocol`` values served here: a Pixy2 or a Pixy 1, over Chirp as on USB.
 CHIRP_PROTOCOLS = ("chirp", "chirp-pixy1")
-_STATUS_EVERY_S = 1.0
 
 
 class _Frames(Protocol):
@@ -119,34 +118,26 @@ def emulate_chirp(args: argparse.Namespace, console: Console, frames: _Frames) -
     link, close, announce = open_link(args, console, WaitingFdLink, "Chirp ")
     server = ChirpServer(link, device)
     thread = threading.Thread(target=server.serve, daemon=True)
-    done = 0
-    start = last_status = time.monotonic()
+
+    def first() -> None:
+        announce()
+        thread.start()
+
     try:
-        while args.frames is None or done < args.frames:
-            server.new_frame(frames.next(), frames.channels)
-            done += 1
-            if done == 1:
-                # The camera has seen the source before its link is announced, so a
-                # host that connects at once grabs the source, not the start-up pattern.
-                announce()
-                thread.start()
-                start = last_status = time.monotonic()
-            now = time.monotonic()
-            if now - last_status >= _STATUS_EVERY_S:
-                _status(console, server, done, now - start, final=False)
-                last_status = now
-            wait = start + done / fps - time.monotonic()
-            if wait > 0:
-                time.sleep(wait)
-    except KeyboardInterrupt:
-        pass
+        done, elapsed = serve_frames(
+            args.frames,
+            fps,
+            lambda: server.new_frame(frames.next(), frames.channels),
+            first,
+            lambda n, seconds, _interval: _status(console, server, n, seconds, final=False),
+        )
     finally:
         server.stop()
         if thread.ident is not None:
             thread.join(2)
         frames.close()
         close()
-    _status(console, server, done, time.monotonic() - start, final=True)
+    _status(console, server, done, elapsed, final=True)
     return 0
 
 

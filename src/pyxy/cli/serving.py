@@ -9,6 +9,10 @@ Data flow::
     -> (link, close, announce): announce() prints the pty's path (or the port
        it serves on) once the caller is ready for a host, so a host that
        connects at once finds a camera that has seen its first frame
+
+    serve_frames(limit, fps, show, first, status): show() each frame at the camera's
+       rate; after the first, first() (announce, start the server thread); status()
+       every second; until limit frames or Ctrl-C
 """
 
 from __future__ import annotations
@@ -16,12 +20,16 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import time
 from collections.abc import Callable
 
 from pyxy.cli.console import Console, UsageError
 from pyxy.devices.links import Link, SerialLink
 
-__all__ = ["open_link"]
+__all__ = ["STATUS_EVERY_S", "open_link", "serve_frames"]
+
+#: Seconds between two status lines while serving.
+STATUS_EVERY_S = 1.0
 
 
 def open_link(
@@ -61,3 +69,40 @@ def open_link(
         console.info(f"serving {serving}on {args.port} at {args.baud} baud")
 
     return link, link.close, announce_port
+
+
+def serve_frames(
+    limit: int | None,
+    fps: float,
+    show: Callable[[], None],
+    first: Callable[[], None],
+    status: Callable[[int, float, float], None],
+) -> tuple[int, float]:
+    """Show frames at ``fps`` until ``limit`` of them (None: no limit) or Ctrl-C; return (frames, seconds).
+
+    ``show()`` gives the camera its next frame. After the first one,
+    ``first()`` runs (announce the link, start the server), so a host that
+    connects at once finds a camera that has seen its source; the pacing and
+    the seconds returned count from then. ``status(frames, seconds,
+    interval)`` runs every :data:`STATUS_EVERY_S` seconds. Ctrl-C ends the
+    loop quietly, as ``limit`` does; the caller closes what it opened.
+    """
+    done = 0
+    start = last_status = time.monotonic()
+    try:
+        while limit is None or done < limit:
+            show()
+            done += 1
+            if done == 1:
+                first()
+                start = last_status = time.monotonic()
+            now = time.monotonic()
+            if now - last_status >= STATUS_EVERY_S:
+                status(done, now - start, now - last_status)
+                last_status = now
+            wait = start + done / fps - time.monotonic()
+            if wait > 0:
+                time.sleep(wait)
+    except KeyboardInterrupt:
+        pass
+    return done, time.monotonic() - start
