@@ -67,6 +67,17 @@ def run_filter(labels: list[list[int]], min_run: int) -> list[list[int]]:
     return kept
 
 
+def runs(row: list[int], min_run: int) -> list[tuple[int, int, int]]:
+    """(first, last, class) of each maximal stretch of one non-zero class in ``row`` at least ``min_run`` long."""
+    stretches: list[list[int]] = []
+    for x, c in enumerate(row):
+        if stretches and stretches[-1][2] == c:
+            stretches[-1][1] = x
+        else:
+            stretches.append([x, x, c])
+    return [(a, b, c) for a, b, c in stretches if c != 0 and b - a + 1 >= min_run]
+
+
 def blobs(kept: list[list[int]]) -> list[dict]:
     """4-connected components of equal non-zero signature, by breadth-first flood fill.
 

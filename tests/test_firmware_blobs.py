@@ -16,12 +16,12 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import firmware_oracle as oracle
+from kernel_checks import check_box_rules
 from pyxy.errors import FirmwareError
 from pyxy.firmware import (
     FirmwareBlocks,
     FirmwareSignature,
     Params,
-    _kernels_m4,
     assembled_blobs,
     blobify,
     blobify_assembled,
@@ -663,52 +663,6 @@ def box_lists(draw):
         top = draw(st.integers(0, 40))
         boxes.append([sig, left, left + draw(st.integers(2, 20)), top, top + draw(st.integers(2, 20))])
     return sorted(boxes, key=operator.itemgetter(0))
-
-
-def check_box_rules(boxes: list[list[int]], mode: int) -> list[tuple[int, ...]]:
-    """combine2, combine and processCC straight on a blob buffer, as the kernel and as the oracle.
-
-    Their pair loops skip far-apart pairs with a quick test first, which
-    must never skip a pair the firmware's rules would act on. Returns the
-    colour-code rows.
-    """
-    k = _kernels_m4
-
-    def cc_sig(s: int) -> bool:
-        return mode == 2 or s in (2, 3)
-
-    work = np.zeros(k.work_size(0), np.int32)
-    work[k.CFG_MODE] = mode
-    work[k.CFG_CC : k.CFG_CC + 8] = [cc_sig(s) for s in range(8)]
-    n = len(boxes)
-    for f in range(5):
-        work[k.BLOBS + f * k.BLOB_COLUMN : k.BLOBS + f * k.BLOB_COLUMN + n] = [b[f] for b in boxes]
-    want: list[list[int]] = []
-    for sig in sorted({b[0] for b in boxes}):
-        first = len(want)
-        want += [list(b) for b in boxes if b[0] == sig]
-        if not cc_sig(sig):
-            while oracle.combine2(want, first):
-                pass
-            while k._combine2(work, k.BLOB_COLUMN, first, len(want) - first, 7, 7):
-                pass
-    oracle.combine(want)
-    k._combine(work, k.BLOB_COLUMN, n)
-
-    def got() -> list[list[int]]:
-        return [[int(work[k.BLOBS + f * k.BLOB_COLUMN + i]) for f in range(5)] for i in range(n)]
-
-    assert got() == want
-    if not mode:
-        return []
-    want_codes = oracle.process_cc(want, cc_sig, mode)
-    out = np.zeros(k.OUT_SIZE, np.uint16)
-    n_codes = k._colour_codes(work, n, out)
-    rows = out[k.OUT_CODES : k.OUT_CODES + 6 * n_codes].view(np.int16).reshape(n_codes, 6)
-    got_codes = [tuple(int(v) for v in row) for row in rows]
-    assert got_codes == want_codes
-    assert got() == want
-    return got_codes
 
 
 @given(box_lists(), st.sampled_from([0, 1, 2, 3]))

@@ -14,8 +14,10 @@ from hypothesis import given
 from hypothesis import strategies as st
 from numba import njit
 
+import naive
 import pyxy
 from conftest import ASTRONAUT, DATA, load_rgb
+from kernel_checks import row_runs
 from pyxy._kernels import blobs as kb
 from pyxy.color import H_DIV, S_DIV
 
@@ -54,29 +56,6 @@ def test_row_hsv_equals_the_reference_loop(bgr: bool) -> None:
     assert np.array_equal(np.stack([h, s, v], axis=1), expected)
 
 
-def naive_runs(classes: list[int], min_run: int) -> list[tuple[int, int, int]]:
-    """(first, last, class) of each maximal stretch of one non-zero class at least min_run long."""
-    runs: list[list[int]] = []
-    for x, c in enumerate(classes):
-        if runs and runs[-1][2] == c:
-            runs[-1][1] = x
-        else:
-            runs.append([x, x, c])
-    return [(a, b, c) for a, b, c in runs if c != 0 and b - a + 1 >= min_run]
-
-
-def row_runs(classes: list[int], min_run: int, x0: int = 0) -> list[tuple[int, int, int]]:
-    n = len(classes)
-    buf = np.full(kb.class_room(n), 255, np.uint8)  # junk around the row: the run finder must overwrite it
-    buf[kb.CLASS_LEAD : kb.CLASS_LEAD + n] = classes
-    room = n // min_run + 2
-    starts, ends, sigs = (np.full(room, -9, np.int64) for _ in range(3))
-    count = kb._row_runs(buf, n, x0, min_run, starts, ends, sigs)
-    return [
-        (int(a) - x0, int(b) - x0, int(c)) for a, b, c in zip(starts[:count], ends[:count], sigs[:count], strict=True)
-    ]
-
-
 @given(
     classes=st.lists(st.integers(0, 7), min_size=1, max_size=140),
     stretch=st.integers(1, 9),
@@ -85,7 +64,7 @@ def row_runs(classes: list[int], min_run: int, x0: int = 0) -> list[tuple[int, i
 )
 def test_row_runs_equal_a_byte_loop(classes: list[int], stretch: int, min_run: int, x0: int) -> None:
     classes = [c for c in classes for _ in range(stretch)]  # long stretches skip whole 64-pixel steps
-    assert row_runs(classes, min_run, x0) == naive_runs(classes, min_run)
+    assert row_runs(classes, min_run, x0) == naive.runs(classes, min_run)
 
 
 def test_row_runs_see_a_boundary_in_every_byte_of_a_word() -> None:
@@ -94,7 +73,7 @@ def test_row_runs_see_a_boundary_in_every_byte_of_a_word() -> None:
             for before, after in ((0, 3), (5, 0), (2, 6)):
                 classes = [before] * at + [after] * (width - at)
                 for min_run in (1, 2, 8):
-                    assert row_runs(classes, min_run) == naive_runs(classes, min_run), (width, at, min_run)
+                    assert row_runs(classes, min_run) == naive.runs(classes, min_run), (width, at, min_run)
 
 
 def test_row_runs_of_a_checkerboard_row_fill_every_entry() -> None:

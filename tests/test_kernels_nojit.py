@@ -32,6 +32,7 @@ import naive
 import pyxy
 import strategies
 from bayer_quads import frame_of, quads_of
+from kernel_checks import check_box_rules, row_runs
 from pyxy._kernels import blobs as kb
 from pyxy._kernels import colorcodes as kcc
 from pyxy._kernels import select as ks
@@ -88,28 +89,10 @@ def test_classify_equals_the_pixel_loop(channels: str, n_signatures: int) -> Non
     assert got.tolist() == naive.classify(frame, sigs, channels)
 
 
-def naive_runs(classes: list[int], min_run: int) -> list[tuple[int, int, int]]:
-    """(first, last, class) of each maximal stretch of one non-zero class at least min_run long."""
-    runs: list[list[int]] = []
-    for x, c in enumerate(classes):
-        if runs and runs[-1][2] == c:
-            runs[-1][1] = x
-        else:
-            runs.append([x, x, c])
-    return [(a, b, c) for a, b, c in runs if c != 0 and b - a + 1 >= min_run]
-
-
 @SMALL
 @given(classes=st.lists(st.integers(0, 3), min_size=1, max_size=70), min_run=st.integers(1, 4), x0=st.integers(0, 9))
 def test_row_runs_equal_the_byte_loop(classes: list[int], min_run: int, x0: int) -> None:
-    n = len(classes)
-    buf = np.full(kb.class_room(n), 255, np.uint8)
-    buf[kb.CLASS_LEAD : kb.CLASS_LEAD + n] = classes
-    room = n // min_run + 2
-    starts, ends, sigs = (np.full(room, -9, np.int64) for _ in range(3))
-    count = kb._row_runs(buf, n, x0, min_run, starts, ends, sigs)
-    got = [(int(a) - x0, int(b) - x0, int(c)) for a, b, c in zip(starts, ends, sigs, strict=True)][:count]
-    assert got == naive_runs(classes, min_run)
+    assert row_runs(classes, min_run, x0) == naive.runs(classes, min_run)
 
 
 # --------------------------------------------------------------------------- _kernels.blobs and select: whole frames
@@ -417,47 +400,6 @@ def test_colour_codes_of_hand_drawn_clumps_equal_the_spec_emulation(mode: int) -
     assert want_codes
 
 
-def box_rules(boxes: list[list[int]], mode: int, cc: frozenset[int] = frozenset({2, 3})) -> None:
-    """combine2, combine and processCC straight on a blob buffer, as the kernel and as the oracle.
-
-    ``boxes`` are (signature, left, right, top, bottom), grouped by signature; ``cc`` the
-    colour-code signatures (all of them in mode 2).
-    """
-
-    def cc_sig(s: int) -> bool:
-        return mode == 2 or s in cc
-
-    work = np.zeros(m4.work_size(0), np.int32)
-    work[m4.CFG_MODE] = mode
-    work[m4.CFG_CC : m4.CFG_CC + 8] = [cc_sig(s) for s in range(8)]
-    n = len(boxes)
-    for f in range(5):
-        work[m4.BLOBS + f * m4.BLOB_COLUMN : m4.BLOBS + f * m4.BLOB_COLUMN + n] = [b[f] for b in boxes]
-    want: list[list[int]] = []
-    for sig in sorted({b[0] for b in boxes}):
-        first = len(want)
-        want += [list(b) for b in boxes if b[0] == sig]
-        if not cc_sig(sig):
-            while oracle.combine2(want, first):
-                pass
-            while m4._combine2(work, m4.BLOB_COLUMN, first, len(want) - first, 7, 7):
-                pass
-    oracle.combine(want)
-    m4._combine(work, m4.BLOB_COLUMN, n)
-
-    def got() -> list[list[int]]:
-        return [[int(work[m4.BLOBS + f * m4.BLOB_COLUMN + i]) for f in range(5)] for i in range(n)]
-
-    assert got() == want
-    if mode:
-        want_codes = oracle.process_cc(want, cc_sig, mode)
-        out = np.zeros(m4.OUT_SIZE, np.uint16)
-        n_codes = m4._colour_codes(work, n, out)
-        rows = out[m4.OUT_CODES : m4.OUT_CODES + 6 * n_codes].view(np.int16).reshape(n_codes, 6)
-        assert [tuple(int(v) for v in row) for row in rows] == want_codes
-        assert got() == want
-
-
 @SMALL
 @given(
     boxes=st.lists(
@@ -471,7 +413,7 @@ def box_rules(boxes: list[list[int]], mode: int, cc: frozenset[int] = frozenset(
 )  # fmt: skip
 def test_box_rules_equal_the_spec_emulation(boxes: list, mode: int) -> None:
     rows = sorted(([s, x, x + w, y, y + h] for s, x, y, w, h in boxes), key=operator.itemgetter(0))
-    box_rules(rows, mode)
+    check_box_rules(rows, mode)
 
 
 @pytest.mark.parametrize("gap", [7, 8])
@@ -481,9 +423,9 @@ def test_box_rules_at_their_distances(gap: int, side: str) -> None:
     a = [20, 30, 30, 40]
     b = [a[0] + dx * (10 + gap), a[1] + dx * (10 + gap), a[2] + dy * (10 + gap), a[3] + dy * (10 + gap)]
     for mode in (1, 3):
-        box_rules([[1, *a], [1, *b]], mode)
-        box_rules([[2, *a], [3, *b]], mode)
-        box_rules([[1, a[0], a[1], a[2], a[3] + 1], [2, *a], [3, *b]], mode)
+        check_box_rules([[1, *a], [1, *b]], mode)
+        check_box_rules([[2, *a], [3, *b]], mode)
+        check_box_rules([[1, a[0], a[1], a[2], a[3] + 1], [2, *a], [3, *b]], mode)
 
 
 def test_hs_block_rules_refuses_records_no_kernel_makes() -> None:
@@ -583,10 +525,10 @@ def test_colour_code_clumps_that_tag_merge_and_fall_apart(mode: int) -> None:
         # areas 9 and 1: the small one is dropped and the clump falls apart; 100, 1, 100: only the 4s stay.
         [2, 0, 3, 90, 93], [3, 7, 8, 90, 91], [4, 20, 30, 90, 100], [5, 34, 35, 90, 91], [4, 39, 49, 90, 100],
     ]  # fmt: skip
-    box_rules(sorted(rows, key=operator.itemgetter(0)), mode, frozenset({2, 3, 4, 5}))
+    check_box_rules(sorted(rows, key=operator.itemgetter(0)), mode, frozenset({2, 3, 4, 5}))
     # A chain of 14 alternating members (more than a clump holds), and a full blob buffer.
     chain = [[2 + k % 2, 6 * k, 6 * k + 3, 120, 124] for k in range(14)]
-    box_rules(sorted(chain, key=operator.itemgetter(0)), mode)
+    check_box_rules(sorted(chain, key=operator.itemgetter(0)), mode)
     grid = [[1, 20 * (k % 10), 20 * (k % 10) + 2, 20 * (k // 10), 20 * (k // 10) + 2] for k in range(94)]
     pairs = [[2, 300, 305, 0, 5], [3, 308, 313, 0, 5], [2, 300, 305, 40, 45], [3, 308, 313, 40, 45]]
-    box_rules(sorted(grid + pairs, key=operator.itemgetter(0)), mode)
+    check_box_rules(sorted(grid + pairs, key=operator.itemgetter(0)), mode)
