@@ -34,6 +34,7 @@ from pyxy.cli.serving import open_link, serve_frames
 from pyxy.cli.signature_files import read_signature_file
 from pyxy.devices.chirp_server import ChirpDevice, ChirpServer
 from pyxy.devices.emulator import PIXY1_FPS, PIXY2_FPS
+from pyxy.devices.links import FdLink
 from pyxy.errors import DeviceTimeout
 
 __all__ = ["CHIRP_PROTOCOLS", "WaitingFdLink", "emulate_chirp"]
@@ -51,18 +52,15 @@ class _Frames(Protocol):
     def close(self) -> None: ...
 
 
-class WaitingFdLink:
+class WaitingFdLink(FdLink):
     """A link on a file descriptor (a pty's master) whose writes wait for room, up to their timeout.
 
     Unlike :class:`pyxy.devices.links.FdLink`, which drops what the other
     side cannot take at once (as a UART does), a USB camera's answer is
     delivered whole or not at all: a 64 KB raw frame does not fit a pty's
-    buffer, so the write waits for the reader.
+    buffer, so the write waits for the reader. Reads are FdLink's; the verb
+    closes the descriptors.
     """
-
-    def __init__(self, fd: int) -> None:
-        self.fd = fd
-        os.set_blocking(fd, False)
 
     def write(self, data: bytes, timeout: float | None = None) -> None:
         """Write all of ``data``; :class:`DeviceTimeout` if the reader does not take it within ``timeout``."""
@@ -78,19 +76,6 @@ class WaitingFdLink:
             if left <= 0:
                 raise DeviceTimeout(f"the host did not read {len(view)} of {len(data)} bytes in time")
             select.select([], [self.fd], [], min(left, 0.05))
-
-    def read(self, n: int, timeout: float | None) -> bytes:
-        """Up to ``n`` bytes, waiting at most ``timeout`` seconds for the first."""
-        ready, _, _ = select.select([self.fd], [], [], timeout)
-        if not ready:
-            return b""
-        try:
-            return os.read(self.fd, n)
-        except BlockingIOError:
-            return b""
-
-    def close(self) -> None:
-        """Nothing: the verb closes the descriptors."""
 
 
 def _device(args: argparse.Namespace, console: Console) -> ChirpDevice:
