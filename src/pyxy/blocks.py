@@ -176,10 +176,8 @@ class Blocks(Sequence[Block]):
         A frame's blocks come through here: the checks' dtype comparison
         costs several microseconds once the caches are evicted.
         """
-        blocks = cls.__new__(cls)
-        array.flags.writeable = False
-        blocks._array = array
-        return blocks
+        array.setflags(write=False)
+        return wrap_read_only(array)
 
     @classmethod
     def from_blocks(cls, blocks: Iterable[Block]) -> Blocks:
@@ -261,3 +259,19 @@ class Blocks(Sequence[Block]):
                 f"{n:>3} {sig:>10} {label:<10} {b.x:>5} {b.y:>5} {b.width:>6} {b.height:>6} {b.angle:>5} {area:>8}"
             )
         return "\n".join(lines)
+
+
+def wrap_read_only(array: np.ndarray) -> Blocks:
+    """A :class:`Blocks` around a read-only 1-D ``BLOCK_DTYPE`` array from pyxy's own kernels, unchecked.
+
+    The blocks of a frame come through here, from a kernel that hands its
+    array over read-only: after the caches are evicted, each attribute
+    access or method call from Python costs microseconds, so this does
+    nothing but wrap.
+    """
+    blocks = _new(Blocks)
+    blocks._array = array
+    return blocks
+
+
+_new = object.__new__

@@ -4,16 +4,20 @@ Data flow::
 
     Pipeline(signatures, options)     validates once, builds the colour table
     .process(frame)
-        check_frame                   H x W x 3 uint8, any strides
-        _kernels.blobs.find_blobs     classify + runs + assembly, one fused pass
-                                      (min_area applied here), into a blob buffer
-                                      that starts small and grows when a frame
-                                      holds more (the frame is found again)
-        rules                         rules="pixy": Pixy's block rules (drops, merges,
-                                      deletions; pyxy.rules), as the firmware does
-                                      before its colour codes
-        colorcodes                    colour-code blobs -> code blocks (if any)
-        _kernels.select               order, max_blocks_per_signature, max_blocks
+        check_frame                   H x W x 3 uint8, any strides (a C-contiguous uint8
+                                      frame of the shape the buffers were made for skips it)
+        rules="exact", no colour codes, one thread, numba backend: one numba call
+            _kernels.frame.frame_blocks   find_blobs, then select_blocks, as below
+        otherwise, step by step:
+            _kernels.blobs.find_blobs     classify + runs + assembly, one fused pass
+                                          (min_area applied here), into a blob buffer
+                                          that starts small and grows when a frame
+                                          holds more (the frame is found again)
+            rules                         rules="pixy": Pixy's block rules (drops, merges,
+                                          deletions; pyxy.rules), as the firmware does
+                                          before its colour codes
+            colorcodes                    colour-code blobs -> code blocks (if any)
+            _kernels.select               order, max_blocks_per_signature, max_blocks
         -> Blocks
 
 Ordering (architecture.md): area descending, then signature, then top, then
@@ -24,7 +28,6 @@ deterministic function of the frame.
 
 from __future__ import annotations
 
-import threading
 from typing import Any, NamedTuple
 
 import numba
@@ -32,10 +35,11 @@ import numpy as np
 
 from pyxy import _backend
 from pyxy._kernels import blobs as _kb
+from pyxy._kernels import frame as _kf
 from pyxy._kernels import select as _ks
 from pyxy._kernels.blobs import MAX_FRAME_SIDE, RAW_BLOB_DTYPE
 from pyxy._validate import MAX_SIDE, check_bool, check_channels, check_choice, check_frame, check_int, describe
-from pyxy.blocks import BLOCK_DTYPE, Blocks
+from pyxy.blocks import BLOCK_DTYPE, Blocks, wrap_read_only
 from pyxy.color import Channels, ColourTable, colour_table
 from pyxy.colorcodes import COLOR_CODE_MODES, ColorCodeMode, combine_color_codes
 from pyxy.errors import FrameError, ParameterError
@@ -43,6 +47,8 @@ from pyxy.rules import BlockRules, Rules, check_rules
 from pyxy.signatures import SignatureSet, as_signature_set
 
 __all__ = ["Pipeline", "select_blocks"]
+
+_UINT8 = np.dtype(np.uint8)
 
 #: The selection kernel's dtype argument (it allocates the blocks itself).
 _NO_BLOCKS = np.empty(0, BLOCK_DTYPE)
@@ -103,15 +109,35 @@ def first_capacity(rows: int, cols: int, min_run: int, min_area: int) -> int:
 
 
 class _Scratch:
-    """The kernel's buffers for one region size: blob records out (grown on demand), int64 work, row bytes."""
+    """The kernel's buffers for frames of one shape: blob records out (grown on demand), int64 work, row bytes, params.
 
-    __slots__ = ("out", "row_bytes", "shape", "work")
+    ``words`` is ``out`` seen as int64 and ``params`` the pipeline's numbers
+    for this region, as :func:`~pyxy._kernels.frame.frame_blocks` takes them.
+    """
 
-    def __init__(self, rows: int, cols: int, min_run: int, min_area: int) -> None:
-        self.shape = (rows, cols)
-        self.out = np.empty(first_capacity(rows, cols, min_run, min_area), RAW_BLOB_DTYPE)
+    __slots__ = ("frame_shape", "out", "params", "region", "row_bytes", "words", "work")
+
+    def __init__(
+        self,
+        frame_shape: tuple[int, ...],
+        region: tuple[int, int, int, int],
+        params: np.ndarray,
+        min_run: int,
+        min_area: int,
+    ) -> None:
+        x0, x1, y0, y1 = region
+        rows, cols = y1 - y0, x1 - x0
+        self.frame_shape = frame_shape  # the region is a function of it: the roi is fixed
+        self.region = region
+        self.params = params
+        self.grow(first_capacity(rows, cols, min_run, min_area))
         self.work = np.empty(_kb.work_size(max(cols, 1), min_run), np.int64)
         self.row_bytes = np.empty(_kb.row_bytes_size(max(cols, 1)), np.uint8)
+
+    def grow(self, capacity: int) -> None:
+        """A new blob buffer of ``capacity`` records."""
+        self.out = np.empty(capacity, RAW_BLOB_DTYPE)
+        self.words = self.out.view(np.int64)
 
 
 #: Most bytes of band buffers ``Pipeline(threads=N)`` allocates per frame; a larger frame runs on one thread.
@@ -130,6 +156,7 @@ class _State(NamedTuple):
     signatures: SignatureSet
     table: ColourTable
     cc_signatures: frozenset[int]
+    one_call: bool  # frames need only the kernel and the selection: one numba call (frame_blocks)
 
 
 class Pipeline:
@@ -246,8 +273,12 @@ class Pipeline:
         # The kernel's buffers, reused between frames of one shape (so a
         # frame allocates nothing in the kernel); a thread that finds them
         # busy allocates its own.
-        self._scratch: _Scratch | None = None
-        self._scratch_lock = threading.Lock()
+        # Taken with list.pop and given back with append, both atomic: cheaper
+        # than a lock once the caches are evicted (3 µs against 9-15 µs).
+        # Threads that run frames at once each take or make one; a buffer for
+        # another frame shape is replaced, so the list holds at most one per
+        # thread that ever ran at the same time as another.
+        self._spare: list[_Scratch] = []
 
     @property
     def signatures(self) -> SignatureSet:
@@ -262,7 +293,12 @@ class Pipeline:
     def signatures(self, signatures: SignatureSet | Any) -> None:
         copy = as_signature_set(signatures).copy()
         cc = frozenset(slot for slot, sig in copy.enabled_items() if sig.color_code)
-        self._state = _State(copy, colour_table(copy, self._channels), cc)  # one assignment: atomic
+        one_call = (
+            self._block_rules is None
+            and self._threads == 1
+            and (self._cc_mode == "disabled" or (self._cc_mode != "only" and not cc))
+        )
+        self._state = _State(copy, colour_table(copy, self._channels), cc, one_call)  # one assignment: atomic
 
     @property
     def channels(self) -> Channels:
@@ -336,24 +372,56 @@ class Pipeline:
         frame = check_frame(frame)
         region = self._region(frame)
         state = self._state
-        if self._scratch_lock.acquire(blocking=False):
-            try:
-                return self._find(frame, region, self._scratch_for(region), state).copy()
-            finally:
-                self._scratch_lock.release()
-        return self._find(frame, region, self._new_scratch(region), state)
+        scratch = self._take_scratch(frame, region)
+        try:
+            return self._find(frame, region, scratch, state).copy()
+        finally:
+            self._spare.append(scratch)
 
     def process(self, frame: np.ndarray) -> Blocks:
         """The blocks of one frame, largest first. See the class docstring."""
-        frame = check_frame(frame)
-        region = self._region(frame)
         state = self._state  # read once: another thread may assign new signatures meanwhile
-        if self._scratch_lock.acquire(blocking=False):
-            try:
-                return self._select(self._find(frame, region, self._scratch_for(region), state), frame, state)
-            finally:
-                self._scratch_lock.release()
-        return self._select(self._find(frame, region, self._new_scratch(region), state), frame, state)
+        spare = self._spare
+        try:
+            scratch: _Scratch | None = spare.pop()
+        except IndexError:  # none yet, or another thread's frame has it
+            scratch = None
+        try:
+            # The common case, decided with as few Python steps as can be (each costs microseconds once the
+            # caches are evicted): a frame of the shape the buffers were made for, when check_frame and
+            # _region accepted a frame of that shape, and so the same region.
+            if (
+                scratch is not None
+                and state.one_call
+                and type(frame) is np.ndarray
+                and frame.shape == scratch.frame_shape
+                and frame.dtype is _UINT8
+                and frame.flags.c_contiguous
+                and _backend.backend() == "numba"
+            ):
+                return self._one_call(frame, scratch, state)
+            frame = check_frame(frame)
+            region = self._region(frame)
+            if scratch is None or scratch.frame_shape != frame.shape:
+                scratch = self._new_scratch(frame, region)
+            return self._blocks(frame, region, scratch, state)
+        finally:
+            if scratch is not None:
+                spare.append(scratch)
+
+    def _blocks(self, frame: np.ndarray, region: tuple[int, int, int, int], scratch: _Scratch, state: _State) -> Blocks:
+        if state.one_call and _backend.backend() == "numba":
+            return self._one_call(frame, scratch, state)
+        return self._select(self._find(frame, region, scratch, state), frame, state)
+
+    def _one_call(self, frame: np.ndarray, scratch: _Scratch, state: _State) -> Blocks:
+        """The blocks of a checked frame from one numba call (no block rules, no colour codes, one thread)."""
+        params = scratch.params
+        blocks = _kf.frame_blocks(frame, state.table.boxes, params, scratch.words, scratch.work, scratch.row_bytes)
+        if not len(blocks) and params[_kf.P_COUNT] > len(scratch.out):
+            self._grow(scratch, int(params[_kf.P_COUNT]))
+            blocks = _kf.frame_blocks(frame, state.table.boxes, params, scratch.words, scratch.work, scratch.row_bytes)
+        return wrap_read_only(blocks)
 
     def _region(self, frame: np.ndarray) -> tuple[int, int, int, int]:
         """``(x0, x1, y0, y1)`` of the pixels to process in ``frame``."""
@@ -369,15 +437,30 @@ class Pipeline:
             raise FrameError(f"roi (x={x}, y={y}, width={w}, height={h}) does not fit in the frame of {cols}x{rows} px")
         return x, x + w, y, y + h
 
-    def _new_scratch(self, region: tuple[int, int, int, int]) -> _Scratch:
-        x0, x1, y0, y1 = region
-        return _Scratch(y1 - y0, x1 - x0, self._min_run, self._min_area)
+    def _new_scratch(self, frame: np.ndarray, region: tuple[int, int, int, int]) -> _Scratch:
+        params = np.zeros(_kf.N_PARAMS, np.int64)
+        params[_kf.P_BGR] = self._channels == "bgr"
+        params[_kf.P_MIN_RUN] = self._min_run
+        params[_kf.P_MIN_AREA] = self._min_area
+        params[_kf.P_X0], params[_kf.P_X1], params[_kf.P_Y0], params[_kf.P_Y1] = region
+        params[_kf.P_MAX_BLOCKS] = -1 if self._max_blocks is None else self._max_blocks
+        params[_kf.P_SIGNATURE_CAP] = self._signature_cap
+        params[_kf.P_ORIENTATION] = self._orientation
+        return _Scratch(frame.shape, region, params, self._min_run, self._min_area)
 
-    def _scratch_for(self, region: tuple[int, int, int, int]) -> _Scratch:
-        x0, x1, y0, y1 = region
-        if self._scratch is None or self._scratch.shape != (y1 - y0, x1 - x0):
-            self._scratch = self._new_scratch(region)
-        return self._scratch
+    def _take_scratch(self, frame: np.ndarray, region: tuple[int, int, int, int]) -> _Scratch:
+        """Buffers for ``frame``: the spare ones if free and of its shape, else new ones (give them back after)."""
+        try:
+            scratch = self._spare.pop()
+        except IndexError:
+            return self._new_scratch(frame, region)
+        return scratch if scratch.frame_shape == frame.shape else self._new_scratch(frame, region)
+
+    def _grow(self, scratch: _Scratch, n: int) -> None:
+        """Room in ``scratch`` for the ``n`` blobs a frame holds, and a quarter more for the frames that follow."""
+        x0, x1, y0, y1 = scratch.region
+        worst = _kb.output_capacity(y1 - y0, x1 - x0, self._min_run, self._min_area)
+        scratch.grow(min(worst, n + n // 4))
 
     def _find(
         self, frame: np.ndarray, region: tuple[int, int, int, int], scratch: _Scratch, state: _State
@@ -388,10 +471,8 @@ class Pipeline:
             return scratch.out[:0]
         n = self._run_kernel(frame, region, scratch, state)
         if n > len(scratch.out):
-            # The kernels count every blob but write only as many as fit: find them again with room for all,
-            # and a quarter more for the frames that follow.
-            worst = _kb.output_capacity(y1 - y0, x1 - x0, self._min_run, self._min_area)
-            scratch.out = np.empty(min(worst, n + n // 4), RAW_BLOB_DTYPE)
+            # The kernels count every blob but write only as many as fit: find them again with room for all.
+            self._grow(scratch, n)
             n = self._run_kernel(frame, region, scratch, state)
         return scratch.out[:n]
 

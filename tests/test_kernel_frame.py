@@ -1,0 +1,209 @@
+"""One numba call per frame (``_kernels.frame``) and the cache that lets it reach into other modules.
+
+``Pipeline.process`` takes the one-call path when a frame needs only the
+kernel and the selection (``rules="exact"``, no colour codes, one thread, the
+numba backend). Its blocks must be those of the two public steps it fuses,
+``Pipeline.find_blobs`` then ``pyxy.pipeline.select_blocks``, on photographs, on a
+frame with more blobs than the first buffer holds, and on frames that change
+shape. ``njit_across`` is checked the way the problem showed itself: two
+modules on disk, an edit of the callee's, a fresh process.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+import types
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import pyxy
+from conftest import ASTRONAUT, DATA, load_rgb
+from pyxy._kernels import frame as kf
+from pyxy.pipeline import select_blocks
+from strategies import scenes
+
+ASTRONAUT_SIGS = pyxy.sample.astronaut_signatures()
+
+
+def two_calls(pipeline: pyxy.Pipeline, frame: np.ndarray) -> pyxy.Blocks:
+    """What process must equal: the blobs, then pyxy.pipeline.select_blocks."""
+    return select_blocks(
+        pipeline.find_blobs(frame), pipeline.max_blocks, pipeline.max_blocks_per_signature, pipeline.orientation
+    )
+
+
+def one_call_pipeline(sigs: pyxy.SignatureSet, **options: object) -> pyxy.Pipeline:
+    pipeline = pyxy.Pipeline(sigs, rules="exact", **options)  # type: ignore[arg-type]
+    assert pipeline._state.one_call, "these options should take the one-call path"
+    return pipeline
+
+
+@pytest.mark.parametrize("width", [64, 320, 640])
+@pytest.mark.parametrize(
+    "options",
+    [
+        {},
+        {"min_run": 1, "min_area": 0, "max_blocks": None},
+        {"max_blocks": 3, "max_blocks_per_signature": 1, "orientation": True},
+        {"max_blocks": 0},
+        {"roi": (10, 20, 40, 30)},
+    ],
+)
+def test_one_call_gives_the_blocks_of_find_blobs_then_select_blocks(width: int, options: dict) -> None:
+    photo = load_rgb(ASTRONAUT, width)
+    pipeline = one_call_pipeline(ASTRONAUT_SIGS, **options)
+    got = pipeline.process(photo)
+    assert got == two_calls(pipeline, photo)
+    assert got.array.tobytes() == two_calls(pipeline, photo).array.tobytes()
+    again = pipeline.process(photo)  # the kept buffers, second time round
+    assert again.array.tobytes() == got.array.tobytes()
+
+
+def test_one_call_on_bgr_frames_of_the_rocket() -> None:
+    rocket = cv2.imread(str(DATA / "rocket.jpg"))
+    sigs = pyxy.SignatureSet({1: pyxy.Signature(hue=(235, 20), saturation=(90, 255))})
+    pipeline = one_call_pipeline(sigs, channels="bgr", min_run=1, max_blocks=None)
+    got = pipeline.process(rocket)
+    assert len(got) > 0
+    assert got == two_calls(pipeline, rocket)
+
+
+def test_a_frame_with_more_blobs_than_the_buffer_grows_it_and_keeps_it() -> None:
+    # A one-pixel checkerboard of red: one blob per red pixel, far more than the first buffer's 4,096 + 1 per KiB.
+    frame = np.zeros((200, 320, 3), np.uint8)
+    frame[(np.indices((200, 320)).sum(axis=0) % 2) == 0] = (220, 10, 10)
+    sigs = pyxy.SignatureSet({1: pyxy.Signature(hue=(240, 10), saturation=(120, 255))})
+    pipeline = one_call_pipeline(sigs, min_run=1, min_area=0, max_blocks=None)
+    got = pipeline.process(frame)
+    assert len(got) == 200 * 320 // 2
+    assert got == two_calls(pipeline, frame)
+    (scratch,) = pipeline._spare
+    assert len(scratch.out) >= len(got)  # kept for the next frames
+    assert pipeline.process(frame) == got
+
+
+def test_frames_that_change_shape_get_buffers_of_their_own_shape() -> None:
+    pipeline = one_call_pipeline(ASTRONAUT_SIGS, min_run=1, max_blocks=None)
+    frames = [load_rgb(ASTRONAUT, w) for w in (64, 320, 64)] + [np.zeros((0, 5, 3), np.uint8)]
+    for frame in frames + frames[::-1]:
+        assert pipeline.process(frame) == two_calls(pipeline, frame)
+    assert len(pipeline._spare) == 1
+
+
+def test_the_blocks_of_a_frame_are_read_only_and_outlive_the_next_frame() -> None:
+    pipeline = one_call_pipeline(ASTRONAUT_SIGS)
+    photo = load_rgb(ASTRONAUT, 320)
+    first = pipeline.process(photo)
+    kept = first.array.copy()
+    assert not first.array.flags.writeable
+    with pytest.raises(ValueError, match="read-only"):
+        first.array["x"] = 0
+    pipeline.process(photo[::-1].copy())
+    assert first.array.tobytes() == kept.tobytes()
+
+
+def test_frames_the_fast_test_refuses_take_the_checked_path() -> None:
+    pipeline = one_call_pipeline(ASTRONAUT_SIGS)
+    photo = load_rgb(ASTRONAUT, 160)
+    expected = pipeline.process(photo)
+    strided = np.zeros((photo.shape[0], photo.shape[1] * 2, 3), np.uint8)
+    strided[:, ::2] = photo
+    assert pipeline.process(strided[:, ::2]) == expected  # not contiguous: copied
+    assert pipeline.process(np.asfortranarray(photo)) == expected
+    with pytest.raises(pyxy.FrameTypeError):
+        pipeline.process(photo.astype(np.uint16))
+    with pytest.raises(pyxy.FrameError):
+        pipeline.process(photo[..., :2])
+    assert pipeline.process(photo) == expected
+
+
+@settings(max_examples=60, deadline=None)
+@given(scene=scenes(), min_run=st.integers(1, 3), max_blocks=st.sampled_from([None, 0, 1, 5]))
+def test_one_call_equals_two_calls_on_random_scenes(
+    scene: tuple[np.ndarray, pyxy.SignatureSet], min_run: int, max_blocks: int | None
+) -> None:
+    frame, sigs = scene
+    if any(sig.color_code for _, sig in sigs.enabled_items()):
+        sigs = pyxy.SignatureSet({slot: sig for slot, sig in sigs.enabled_items() if not sig.color_code})
+    pipeline = one_call_pipeline(sigs, min_run=min_run, min_area=0, max_blocks=max_blocks)
+    assert pipeline.process(frame) == two_calls(pipeline, frame)
+
+
+def test_read_only_clears_the_writeable_flag_in_python_too() -> None:
+    # The plain function, which NUMBA_DISABLE_JIT=1 runs (compiled, the process tests above check it).
+    array = np.zeros(3, pyxy.blocks.BLOCK_DTYPE)
+    assert kf.read_only(array) is array
+    assert not array.flags.writeable
+
+
+# --------------------------------------------------------------------------- njit_across
+
+
+def referenced_modules(func: types.FunctionType) -> set[str]:
+    """Files of the modules and kernels (numba dispatchers) a function's code names as globals."""
+    files = set()
+    for name in func.__code__.co_names:
+        value = func.__globals__.get(name)
+        if isinstance(value, types.ModuleType) and value.__name__.startswith("pyxy"):
+            files.add(os.path.abspath(value.__file__ or ""))
+        elif hasattr(value, "py_func"):
+            files.add(os.path.abspath(sys.modules[value.py_func.__module__].__file__ or ""))
+    return files
+
+
+def test_frame_blocks_lists_every_module_it_reaches_into() -> None:
+    locator = kf.frame_blocks._cache._impl.locator
+    covered = set(locator._files) | {os.path.abspath(kf.__file__)}
+    reached = referenced_modules(kf.frame_blocks.py_func)
+    assert reached, "the test found no callee modules"
+    assert reached <= covered
+    # Its dtypes come from modules it lists too.
+    assert os.path.abspath(pyxy.blocks.__file__) in covered
+    assert os.path.abspath(sys.modules["pyxy._kernels.blobs"].__file__ or "") in covered
+
+
+CALLER = """
+import callee
+from numba import njit
+from pyxy._kernels._cache import njit_across
+
+@njit_across(callee)
+def following(x):
+    return callee.step(x) * 10
+
+@njit(cache=True)
+def plain(x):
+    return callee.step(x) * 10
+
+print(following(1), plain(1))
+"""
+
+
+def test_njit_across_recompiles_when_a_listed_module_changes_where_plain_njit_does_not(tmp_path: Path) -> None:
+    (tmp_path / "caller.py").write_text(CALLER)
+    callee = tmp_path / "callee.py"
+    callee.write_text("from numba import njit\n\n@njit(cache=True)\ndef step(x):\n    return x + 1\n")
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"), "PYTHONPATH": os.pathsep.join(sys.path)}
+
+    def run() -> str:
+        done = subprocess.run(
+            [sys.executable, "-c", "import caller"], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300
+        )
+        assert done.returncode == 0, done.stderr
+        return done.stdout.strip()
+
+    assert run() == "20 20"
+    assert run() == "20 20"  # from the cache
+    callee.write_text(textwrap.dedent(callee.read_text()).replace("x + 1", "x + 22"))
+    stat = callee.stat()
+    os.utime(callee, (stat.st_atime + 10, stat.st_mtime + 10))  # a new stamp even on a coarse clock
+    # numba's own cache keeps the caller's stale copy of the callee; njit_across's does not.
+    assert run() == "230 20"
