@@ -49,6 +49,16 @@ from pyxy.signatures import SignatureSet, as_signature_set
 __all__ = ["Pipeline", "select_blocks"]
 
 _UINT8 = np.dtype(np.uint8)
+#: The one-call kernel's rule words for rules="exact" (it takes none).
+_NO_RULES = np.zeros(0, np.int64)
+
+
+def _frame_blocks_by_rules() -> Any:
+    """The one-call kernel with Pixy's block rules (it loads the firmware kernels, as the rules do)."""
+    from pyxy._kernels.frame_rules import frame_blocks_by_rules
+
+    return frame_blocks_by_rules
+
 
 #: The selection kernel's dtype argument (it allocates the blocks itself).
 _NO_BLOCKS = np.empty(0, BLOCK_DTYPE)
@@ -111,17 +121,20 @@ def first_capacity(rows: int, cols: int, min_run: int, min_area: int) -> int:
 class _Scratch:
     """The kernel's buffers for frames of one shape: blob records out (grown on demand), int64 work, row bytes, params.
 
-    ``words`` is ``out`` seen as int64 and ``params`` the pipeline's numbers
-    for this region, as :func:`~pyxy._kernels.frame.frame_blocks` takes them.
+    ``words`` is ``out`` seen as int64, ``params`` the pipeline's numbers
+    for this region and ``rules`` the block rules' words for this frame size
+    (empty for ``rules="exact"``), as :func:`~pyxy._kernels.frame.frame_blocks`
+    takes them.
     """
 
-    __slots__ = ("frame_shape", "out", "params", "region", "row_bytes", "words", "work")
+    __slots__ = ("frame_shape", "out", "params", "region", "row_bytes", "rules", "words", "work")
 
     def __init__(
         self,
         frame_shape: tuple[int, ...],
         region: tuple[int, int, int, int],
         params: np.ndarray,
+        rules: np.ndarray,
         min_run: int,
         min_area: int,
     ) -> None:
@@ -130,6 +143,7 @@ class _Scratch:
         self.frame_shape = frame_shape  # the region is a function of it: the roi is fixed
         self.region = region
         self.params = params
+        self.rules = rules
         self.grow(first_capacity(rows, cols, min_run, min_area))
         self.work = np.empty(_kb.work_size(max(cols, 1), min_run), np.int64)
         self.row_bytes = np.empty(_kb.row_bytes_size(max(cols, 1)), np.uint8)
@@ -156,7 +170,7 @@ class _State(NamedTuple):
     signatures: SignatureSet
     table: ColourTable
     cc_signatures: frozenset[int]
-    one_call: bool  # frames need only the kernel and the selection: one numba call (frame_blocks)
+    one_call: bool  # no colour codes, one thread: one numba call a frame (Pipeline._frame_kernel)
 
 
 class Pipeline:
@@ -269,6 +283,8 @@ class Pipeline:
             if self._rules == "pixy"
             else None
         )
+        # The one-call kernel (Pipeline._one_call); the block rules' one loads with them.
+        self._frame_kernel = _kf.frame_blocks if self._block_rules is None else _frame_blocks_by_rules()
         self.signatures = signatures
         # The kernel's buffers, reused between frames of one shape (so a
         # frame allocates nothing in the kernel); a thread that finds them
@@ -293,11 +309,10 @@ class Pipeline:
     def signatures(self, signatures: SignatureSet | Any) -> None:
         copy = as_signature_set(signatures).copy()
         cc = frozenset(slot for slot, sig in copy.enabled_items() if sig.color_code)
-        one_call = (
-            self._block_rules is None
-            and self._threads == 1
-            and (self._cc_mode == "disabled" or (self._cc_mode != "only" and not cc))
-        )
+        # One numba call a frame, unless colour codes are formed, or the block rules must treat colour-code
+        # signatures apart (they do even with color_codes="disabled"), or frames are cut into bands.
+        combines = self._cc_mode == "only" or (self._cc_mode != "disabled" and bool(cc))
+        one_call = self._threads == 1 and not combines and not (cc and self._block_rules is not None)
         self._state = _State(copy, colour_table(copy, self._channels), cc, one_call)  # one assignment: atomic
 
     @property
@@ -415,12 +430,14 @@ class Pipeline:
         return self._select(self._find(frame, region, scratch, state), frame, state)
 
     def _one_call(self, frame: np.ndarray, scratch: _Scratch, state: _State) -> Blocks:
-        """The blocks of a checked frame from one numba call (no block rules, no colour codes, one thread)."""
-        params = scratch.params
-        blocks = _kf.frame_blocks(frame, state.table.boxes, params, scratch.words, scratch.work, scratch.row_bytes)
+        """The blocks of a checked frame from one numba call (no colour codes, one thread)."""
+        params, kernel = scratch.params, self._frame_kernel
+        blocks = kernel(frame, state.table.boxes, params, scratch.words, scratch.work, scratch.row_bytes, scratch.rules)
         if not len(blocks) and params[_kf.P_COUNT] > len(scratch.out):
             self._grow(scratch, int(params[_kf.P_COUNT]))
-            blocks = _kf.frame_blocks(frame, state.table.boxes, params, scratch.words, scratch.work, scratch.row_bytes)
+            blocks = kernel(
+                frame, state.table.boxes, params, scratch.words, scratch.work, scratch.row_bytes, scratch.rules
+            )
         return wrap_read_only(blocks)
 
     def _region(self, frame: np.ndarray) -> tuple[int, int, int, int]:
@@ -446,7 +463,11 @@ class Pipeline:
         params[_kf.P_MAX_BLOCKS] = -1 if self._max_blocks is None else self._max_blocks
         params[_kf.P_SIGNATURE_CAP] = self._signature_cap
         params[_kf.P_ORIENTATION] = self._orientation
-        return _Scratch(frame.shape, region, params, self._min_run, self._min_area)
+        rules = _NO_RULES
+        if self._block_rules is not None and frame.shape[0] and frame.shape[1]:
+            # With the block rules, the one-call kernels run only without colour-code signatures (_State.one_call).
+            rules = self._block_rules._params(frame.shape[1], frame.shape[0], frozenset())
+        return _Scratch(frame.shape, region, params, rules, self._min_run, self._min_area)
 
     def _take_scratch(self, frame: np.ndarray, region: tuple[int, int, int, int]) -> _Scratch:
         """Buffers for ``frame``: the spare ones if free and of its shape, else new ones (give them back after)."""

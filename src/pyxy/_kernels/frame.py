@@ -84,17 +84,13 @@ def _read_only_impl(array: Any) -> Any:  # pragma: no cover - compiled
     return impl
 
 
-@njit_across(blobs, select, _blocks)
-def frame_blocks(frame, boxes, params, blob_words, work, row_bytes):
-    """The blocks of the region ``params`` names, largest first (``BLOCK_DTYPE[k]``).
+@njit_across(blobs)
+def frame_blobs(frame, boxes, params, out, work, row_bytes):
+    """How many blobs the region ``params`` names holds (also written to ``params[P_COUNT]``); into ``out``.
 
-    ``blob_words`` is an int64 view of a ``RAW_BLOB_DTYPE`` buffer; ``work``
-    and ``row_bytes`` as for :func:`~pyxy._kernels.blobs.find_blobs`. The
-    count of blobs goes to ``params[P_COUNT]``: when it is more than the
-    buffer holds, the result is empty and the caller calls again with a
-    buffer that large.
+    As :func:`~pyxy._kernels.blobs.find_blobs`: when they are more than
+    ``out`` holds, only the first ``len(out)`` are written.
     """
-    out = blob_words.view(RAW_BLOB_DTYPE)
     x0, x1, y0, y1 = params[P_X0], params[P_X1], params[P_Y0], params[P_Y1]
     n = 0
     if x1 > x0 and y1 > y0:
@@ -103,10 +99,32 @@ def frame_blocks(frame, boxes, params, blob_words, work, row_bytes):
             row_bytes,
         )  # fmt: skip
     params[P_COUNT] = n
+    return n
+
+
+@njit_across(select, _blocks)
+def frame_selection(raw, n, params):
+    """The blocks of ``raw[:n]`` under the caps in ``params``, largest first: a new read-only ``BLOCK_DTYPE`` array."""
     max_blocks = params[P_MAX_BLOCKS]
-    room = 0 if n > len(out) else n if max_blocks < 0 else min(n, max_blocks)
-    found = np.empty(room, BLOCK_DTYPE)
+    found = np.empty(n if max_blocks < 0 else min(n, max_blocks), BLOCK_DTYPE)
     k = 0
-    if room > 0:
-        k = select.select_blocks(out, n, max_blocks, params[P_SIGNATURE_CAP], params[P_ORIENTATION] != 0, found)
+    if len(found) > 0:
+        k = select.select_blocks(raw, n, max_blocks, params[P_SIGNATURE_CAP], params[P_ORIENTATION] != 0, found)
     return read_only(found[:k])
+
+
+@njit_across(blobs, select, _blocks)
+def frame_blocks(frame, boxes, params, blob_words, work, row_bytes, rule_params):
+    """The blocks of the region ``params`` names, largest first (``BLOCK_DTYPE[k]``, read-only).
+
+    ``blob_words`` is an int64 view of a ``RAW_BLOB_DTYPE`` buffer; ``work``
+    and ``row_bytes`` as for :func:`~pyxy._kernels.blobs.find_blobs`. The
+    count of blobs goes to ``params[P_COUNT]``: when it is more than the
+    buffer holds, the result is empty and the caller calls again with a
+    buffer that large. ``rule_params`` is unused: it is there so that this
+    kernel and :func:`~pyxy._kernels.frame_rules.frame_blocks_by_rules`
+    take the same arguments.
+    """
+    out = blob_words.view(RAW_BLOB_DTYPE)
+    n = frame_blobs(frame, boxes, params, out, work, row_bytes)
+    return frame_selection(out, 0 if n > len(out) else n, params)
