@@ -148,3 +148,17 @@ def test_benchmark_runs_on_a_tiny_frame() -> None:
                 assert r["cmvision_same_blobs"] is True
         if r["type"] == "opencv":
             assert r["identical_blocks"] is True
+
+
+def test_call_overhead_benchmark_runs_on_a_tiny_frame() -> None:
+    """benchmarks/bench_call_overhead.py end to end: a 64x40 frame, three rounds, every contender timed."""
+    proc = subprocess.run(
+        [sys.executable, str(BENCHMARKS / "bench_call_overhead.py"), "--size", "64x40", "--rounds", "3", "--json"],
+        capture_output=True, text=True, timeout=120, check=False,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    record = json.loads(proc.stdout)
+    assert record["size"] == [64, 40]
+    names = [row["call"] for row in record["calls"]]
+    assert 'process, rules="pixy", one numba call' in names
+    assert all(row["back_to_back_ns"] > 0 and row["after_eviction_ns"] > 0 for row in record["calls"])
