@@ -100,7 +100,12 @@ absorbed slots are freed at the end of the row, once no run refers to
 them). A blob no run of the current row continued is finished: it is
 written out (when big enough) and its slot freed. At most two rows of runs
 are alive, so the pool needs ``2 * (width // min_run + 1)`` slots whatever
-the frame holds.
+the frame holds. Every index of the run finder and the assembly is cast to
+unsigned (``_u``), which spares numba's negative-index wraparound on each
+access: the whole kernel took 0.90x the time with the casts (0.89x with
+``min_run=1``, 0.91x at 640x400; astronaut, interleaved in one process),
+of which the run finder 0.97x and the assembly the rest. The classification
+loops gained nothing from them (1.01x): LLVM already drops the test there.
 
 Frames can be cut into horizontal bands processed in parallel
 (:func:`find_blobs_banded`); blobs crossing a band border are stitched
@@ -156,6 +161,12 @@ _I16 = np.int16
 _I32 = np.int32
 _F32 = np.float32
 _U8 = np.uint8
+# Indices that LLVM cannot prove non-negative (those read from the work
+# arrays, or sums of them) are cast to unsigned: numba makes a signed index
+# wrap around (a negative one counts from the end), a compare and a select
+# on each access. In the run finder and the assembly that took 10 % of the
+# whole kernel (see the module docstring); the firmware kernels do the same.
+_u = np.uint64
 
 
 def output_capacity(rows: int, cols: int, min_run: int, min_area: int) -> int:
@@ -515,16 +526,16 @@ def _row_runs(row, n, x0, min_run, starts, ends, sigs):
         changed = change_mask64(row, CLASS_LEAD + base)
         while changed != 0:
             x = base + trailing_zeros(changed)
-            starts[count] = x0 + run_start
-            ends[count] = x0 + x - 1
-            sigs[count] = run_sig
+            starts[_u(count)] = x0 + run_start
+            ends[_u(count)] = x0 + x - 1
+            sigs[_u(count)] = run_sig
             count += (run_sig != 0) & (x - run_start >= min_run)
             run_start = x
-            run_sig = np.int64(row[CLASS_LEAD + x])
+            run_sig = np.int64(row[_u(CLASS_LEAD + x)])
             changed &= changed - np.uint64(1)
-    starts[count] = x0 + run_start
-    ends[count] = x0 + n - 1
-    sigs[count] = run_sig
+    starts[_u(count)] = x0 + run_start
+    ends[_u(count)] = x0 + n - 1
+    sigs[_u(count)] = run_sig
     count += (run_sig != 0) & (n - run_start >= min_run)
     return count
 
@@ -534,23 +545,23 @@ def _row_runs(row, n, x0, min_run, starts, ends, sigs):
 
 @njit(cache=True, nogil=True, inline="always")
 def _find(parent, slot):
-    while parent[slot] != slot:
-        parent[slot] = parent[parent[slot]]
-        slot = parent[slot]
+    while parent[_u(slot)] != slot:
+        parent[_u(slot)] = parent[_u(parent[_u(slot)])]
+        slot = parent[_u(slot)]
     return slot
 
 
 @njit(cache=True, nogil=True, inline="always")
 def _absorb(stats, i, j):
     """Fold pool row ``j`` into ``i``: areas and sums add, boxes union."""
-    stats[i, _AREA] += stats[j, _AREA]
-    stats[i, _LEFT] = min(stats[i, _LEFT], stats[j, _LEFT])
-    stats[i, _TOP] = min(stats[i, _TOP], stats[j, _TOP])
-    stats[i, _RIGHT] = max(stats[i, _RIGHT], stats[j, _RIGHT])
-    stats[i, _BOTTOM] = max(stats[i, _BOTTOM], stats[j, _BOTTOM])
+    stats[_u(i), _AREA] += stats[_u(j), _AREA]
+    stats[_u(i), _LEFT] = min(stats[_u(i), _LEFT], stats[_u(j), _LEFT])
+    stats[_u(i), _TOP] = min(stats[_u(i), _TOP], stats[_u(j), _TOP])
+    stats[_u(i), _RIGHT] = max(stats[_u(i), _RIGHT], stats[_u(j), _RIGHT])
+    stats[_u(i), _BOTTOM] = max(stats[_u(i), _BOTTOM], stats[_u(j), _BOTTOM])
     for f in range(_SUM_X, _SUM_XY + 1):
-        stats[i, f] += stats[j, f]
-    stats[i, _FIRST] = min(stats[i, _FIRST], stats[j, _FIRST])
+        stats[_u(i), f] += stats[_u(j), f]
+    stats[_u(i), _FIRST] = min(stats[_u(i), _FIRST], stats[_u(j), _FIRST])
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -635,7 +646,7 @@ def find_band(
     pool = 3 * max_runs + 2
     # The scratch, carved in the order work_size counts it. Runs of the
     # previous and current row: row parity p uses entries
-    # p * run_room ... p * run_room + n_runs[p] - 1 (one spare entry each,
+    # p * run_room ... p * run_room + n_runs[_u(p)] - 1 (one spare entry each,
     # which _row_runs may write past the last kept run).
     run_room = max_runs + 1
     r_start = work[0 : 2 * run_room]
@@ -653,12 +664,12 @@ def find_band(
     merged = work[at + 5 * pool : at + 6 * pool]
     at += 6 * pool
     stats = work[at : at + pool * _N_STATS].reshape((pool, _N_STATS))
-    n_runs[0] = 0
-    n_runs[1] = 0
+    n_runs[_u(0)] = 0
+    n_runs[_u(1)] = 0
     for i in range(pool):
-        free[i] = pool - 1 - i
-        pinned[i] = 0
-        emitted[i] = -1
+        free[_u(i)] = pool - 1 - i
+        pinned[_u(i)] = 0
+        emitted[_u(i)] = -1
     n_free = pool
     n_out = 0
     n_top = 0
@@ -669,7 +680,7 @@ def find_band(
         prev = cur ^ 1
         curo = cur * run_room
         prevo = prev * run_room
-        n_prev = n_runs[prev] if y > y0 else 0
+        n_prev = n_runs[_u(prev)] if y > y0 else 0
         n_cur = 0
         n_merged = 0
         if y < y1:
@@ -681,96 +692,96 @@ def find_band(
             )  # fmt: skip
             j = 0
             for g in range(n_cur):
-                sig = r_sig[curo + g]
-                start = r_start[curo + g]
-                end = r_end[curo + g]
+                sig = r_sig[_u(curo + g)]
+                start = r_start[_u(curo + g)]
+                end = r_end[_u(curo + g)]
                 # Join every blob of the previous row this run touches.
-                while j < n_prev and r_end[prevo + j] < start:
+                while j < n_prev and r_end[_u(prevo + j)] < start:
                     j += 1
                 label = -1
                 k = j
-                while k < n_prev and r_start[prevo + k] <= end:
-                    if r_sig[prevo + k] == sig:
-                        root = _find(parent, r_slot[prevo + k])
+                while k < n_prev and r_start[_u(prevo + k)] <= end:
+                    if r_sig[_u(prevo + k)] == sig:
+                        root = _find(parent, r_slot[_u(prevo + k)])
                         if label == -1:
                             label = root
                         elif root != label:
-                            if pinned[root] != 0 and pinned[label] == 0:
+                            if pinned[_u(root)] != 0 and pinned[_u(label)] == 0:
                                 label, root = root, label
-                            parent[root] = label
+                            parent[_u(root)] = label
                             _absorb(stats, label, root)
-                            merged[n_merged] = root
+                            merged[_u(n_merged)] = root
                             n_merged += 1
                     k += 1
                 if label == -1:
                     n_free -= 1
-                    label = free[n_free]
-                    parent[label] = label
-                    state[label] = _OPEN
-                    pinned[label] = 1 if pin_top and y == y0 else 0
-                    stats[label, _SIG] = sig
-                    stats[label, _AREA] = 0
-                    stats[label, _LEFT] = start
-                    stats[label, _TOP] = y
-                    stats[label, _RIGHT] = end
-                    stats[label, _BOTTOM] = y
+                    label = free[_u(n_free)]
+                    parent[_u(label)] = label
+                    state[_u(label)] = _OPEN
+                    pinned[_u(label)] = 1 if pin_top and y == y0 else 0
+                    stats[_u(label), _u(_SIG)] = sig
+                    stats[_u(label), _u(_AREA)] = 0
+                    stats[_u(label), _u(_LEFT)] = start
+                    stats[_u(label), _u(_TOP)] = y
+                    stats[_u(label), _u(_RIGHT)] = end
+                    stats[_u(label), _u(_BOTTOM)] = y
                     for f in range(_SUM_X, _SUM_XY + 1):
-                        stats[label, f] = 0
-                    stats[label, _FIRST] = y * cols + start
+                        stats[_u(label), _u(f)] = 0
+                    stats[_u(label), _u(_FIRST)] = y * cols + start
                 # Add the run: closed-form sums over x = start..end on row y.
                 n = end - start + 1
                 sum_x = (start + end) * n // 2
                 sum_xx = (end * (end + 1) * (2 * end + 1) - (start - 1) * start * (2 * start - 1)) // 6
-                stats[label, _AREA] += n
-                stats[label, _LEFT] = min(stats[label, _LEFT], start)
-                stats[label, _RIGHT] = max(stats[label, _RIGHT], end)
-                stats[label, _BOTTOM] = y
-                stats[label, _SUM_X] += sum_x
-                stats[label, _SUM_Y] += y * n
-                stats[label, _SUM_XX] += sum_xx
-                stats[label, _SUM_YY] += y * y * n
-                stats[label, _SUM_XY] += y * sum_x
-                r_slot[curo + g] = label
+                stats[_u(label), _u(_AREA)] += n
+                stats[_u(label), _u(_LEFT)] = min(stats[_u(label), _u(_LEFT)], start)
+                stats[_u(label), _u(_RIGHT)] = max(stats[_u(label), _u(_RIGHT)], end)
+                stats[_u(label), _u(_BOTTOM)] = y
+                stats[_u(label), _u(_SUM_X)] += sum_x
+                stats[_u(label), _u(_SUM_Y)] += y * n
+                stats[_u(label), _u(_SUM_XX)] += sum_xx
+                stats[_u(label), _u(_SUM_YY)] += y * y * n
+                stats[_u(label), _u(_SUM_XY)] += y * sum_x
+                r_slot[_u(curo + g)] = label
         # End of row: point this row's runs at their roots, mark those blobs continued.
         for i in range(n_cur):
-            root = _find(parent, r_slot[curo + i])
-            r_slot[curo + i] = root
-            state[root] = y
+            root = _find(parent, r_slot[_u(curo + i)])
+            r_slot[_u(curo + i)] = root
+            state[_u(root)] = y
         if pin_top and y == y0:
             for i in range(n_cur):
-                top_runs[i, 0] = r_start[curo + i]
-                top_runs[i, 1] = r_end[curo + i]
-                top_runs[i, 2] = r_sig[curo + i]
-                top_runs[i, 3] = r_slot[curo + i]  # a pinned slot; mapped to its out row below
+                top_runs[i, 0] = r_start[_u(curo + i)]
+                top_runs[i, 1] = r_end[_u(curo + i)]
+                top_runs[i, 2] = r_sig[_u(curo + i)]
+                top_runs[i, 3] = r_slot[_u(curo + i)]  # a pinned slot; mapped to its out row below
             n_top = n_cur
         if keep_bottom and y == y1 - 1:
             for i in range(n_cur):
-                bottom_runs[i, 0] = r_start[curo + i]
-                bottom_runs[i, 1] = r_end[curo + i]
-                bottom_runs[i, 2] = r_sig[curo + i]
-                bottom_runs[i, 3] = r_slot[curo + i]  # a root, written at the closing row below
+                bottom_runs[i, 0] = r_start[_u(curo + i)]
+                bottom_runs[i, 1] = r_end[_u(curo + i)]
+                bottom_runs[i, 2] = r_sig[_u(curo + i)]
+                bottom_runs[i, 3] = r_slot[_u(curo + i)]  # a root, written at the closing row below
             n_bottom = n_cur
         # Blobs of the previous row that nothing continued are finished.
         for i in range(n_prev):
-            root = _find(parent, r_slot[prevo + i])
-            if state[root] != y and state[root] != _DONE:
-                state[root] = _DONE
-                border = pinned[root] != 0 or (keep_bottom and y == y1)
-                if border or stats[root, _AREA] >= min_area:
+            root = _find(parent, r_slot[_u(prevo + i)])
+            if state[_u(root)] != y and state[_u(root)] != _DONE:
+                state[_u(root)] = _DONE
+                border = pinned[_u(root)] != 0 or (keep_bottom and y == y1)
+                if border or stats[_u(root), _u(_AREA)] >= min_area:
                     if n_out < out.shape[0]:  # a full out: counted, not written (the caller grows it)
                         _write_blob(out, n_out, stats, root)
                         if pin_top or keep_bottom:
                             is_border[n_out] = border
-                    emitted[root] = n_out
+                    emitted[_u(root)] = n_out
                     n_out += 1
-                if pinned[root] == 0:
-                    free[n_free] = root
+                if pinned[_u(root)] == 0:
+                    free[_u(n_free)] = root
                     n_free += 1
         for i in range(n_merged):
-            if pinned[merged[i]] == 0:
-                free[n_free] = merged[i]
+            if pinned[merged[_u(i)]] == 0:
+                free[_u(n_free)] = merged[_u(i)]
                 n_free += 1
-        n_runs[cur] = n_cur
+        n_runs[_u(cur)] = n_cur
     for i in range(n_top):
         top_runs[i, 3] = emitted[_find(parent, top_runs[i, 3])]
     for i in range(n_bottom):
