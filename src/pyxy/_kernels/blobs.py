@@ -791,7 +791,7 @@ def find_band(
     return n_out
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def find_blobs(frame, boxes, bgr, min_run, min_area, x0, x1, y0, y1, out, work, row_bytes):
     """Find the blobs of the region ``x0..x1-1`` x ``y0..y1-1`` of ``frame``; return how many.
 

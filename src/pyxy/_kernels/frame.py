@@ -84,7 +84,7 @@ def _read_only_impl(array: Any) -> Any:  # pragma: no cover - compiled
     return impl
 
 
-@njit_across(blobs)
+@njit_across(blobs, inline="always")
 def frame_blobs(frame, boxes, params, out, work, row_bytes):
     """How many blobs the region ``params`` names holds (also written to ``params[P_COUNT]``); into ``out``.
 
@@ -102,7 +102,7 @@ def frame_blobs(frame, boxes, params, out, work, row_bytes):
     return n
 
 
-@njit_across(select, _blocks)
+@njit_across(select, _blocks, inline="always")
 def frame_selection(raw, n, params):
     """The blocks of ``raw[:n]`` under the caps in ``params``, largest first: a new read-only ``BLOCK_DTYPE`` array."""
     max_blocks = params[P_MAX_BLOCKS]

@@ -32,7 +32,7 @@ def frame_blocks_by_rules(frame, boxes, params, blob_words, work, row_bytes, rul
     """:func:`~pyxy._kernels.frame.frame_blocks` with Pixy's block rules between the blobs and the selection."""
     out = blob_words.view(RAW_BLOB_DTYPE)
     n = _kf.frame_blobs(frame, boxes, params, out, work, row_bytes)
-    if n > len(out):
-        return _kf.frame_selection(out, 0, params)
-    kept, _ = m4.hs_block_rules(out[:n], rule_params)  # status 0: the kernel's own records are plain, boxes ordered
+    # More blobs than out holds: no blocks (the caller calls again). One call of each kernel, with one
+    # argument type: a second call site with another array type would compile the selection twice.
+    kept, _ = m4.hs_block_rules(out[: n if n <= len(out) else 0], rule_params)  # status 0: the kernel's own records
     return _kf.frame_selection(kept, len(kept), params)
