@@ -44,7 +44,7 @@ import numba
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_pipeline import Evictor, conditions, fmt_ns, machine, parse_sizes, print_machine, resize
+from bench_pipeline import BURST, WARMUP, Evictor, conditions, fmt_ns, machine, parse_sizes, print_machine, resize
 
 import pyxy
 from pyxy import sample
@@ -66,7 +66,7 @@ def _empty() -> None:
     pass
 
 
-def contenders(frame: np.ndarray) -> tuple[dict[str, Callable[[], Any]], list[str]]:
+def contenders(frame: np.ndarray, rounds: int) -> tuple[dict[str, Callable[[], Any]], list[str]]:
     """The calls to time, by name, and the names of pairs that must give the same blocks."""
     sigs = sample.astronaut_signatures()
     calls: dict[str, Callable[[], Any]] = {}
@@ -100,11 +100,11 @@ def contenders(frame: np.ndarray) -> tuple[dict[str, Callable[[], Any]], list[st
     def list_cycle() -> None:
         spare.append(spare.pop())
 
-    blocks = [np.zeros(31, pyxy.blocks.BLOCK_DTYPE) for _ in range(20000)]
-    it = iter(blocks)
+    # A fresh array for every call (a cleared flag stays cleared): conditions() makes WARMUP + rounds * (BURST + 2).
+    blocks = iter([np.zeros(31, pyxy.blocks.BLOCK_DTYPE) for _ in range(WARMUP + rounds * (BURST + 2) + 8)])
 
     def clear_flag() -> None:
-        next(it).flags.writeable = False
+        next(blocks).flags.writeable = False
 
     calls["a lock taken and given back"] = lock_cycle
     calls["a list's pop and append"] = list_cycle
@@ -122,7 +122,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     (width, height) = args.size[0]
     frame = resize(sample.astronaut(), width, height)
-    calls, same = contenders(frame)
+    calls, same = contenders(frame, args.rounds)
     for rules in same:
         a = calls[f'process, rules="{rules}", one numba call']()
         b = calls[f'process, rules="{rules}", step by step']()

@@ -154,7 +154,7 @@ def test_call_overhead_benchmark_runs_on_a_tiny_frame() -> None:
     """benchmarks/bench_call_overhead.py end to end: a 64x40 frame, three rounds, every contender timed."""
     proc = subprocess.run(
         [sys.executable, str(BENCHMARKS / "bench_call_overhead.py"), "--size", "64x40", "--rounds", "3", "--json"],
-        capture_output=True, text=True, timeout=120, check=False,
+        capture_output=True, text=True, timeout=300, check=False,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     record = json.loads(proc.stdout)

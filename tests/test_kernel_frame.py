@@ -20,6 +20,7 @@ import types
 from pathlib import Path
 
 import cv2
+import numba
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -28,7 +29,7 @@ from hypothesis import strategies as st
 import pyxy
 from conftest import ASTRONAUT, DATA, load_rgb
 from pyxy._kernels import frame as kf
-from pyxy.pipeline import select_blocks
+from pyxy.pipeline import first_capacity, select_blocks
 from pyxy.rules import apply_rules
 from strategies import scenes
 
@@ -93,18 +94,24 @@ def test_one_call_on_bgr_frames_of_the_rocket(rules: str) -> None:
 
 @RULES
 def test_a_frame_with_more_blobs_than_the_buffer_grows_it_and_keeps_it(rules: str) -> None:
-    # A one-pixel checkerboard of red: one blob per red pixel, far more than the first buffer's 4,096 + 1 per KiB.
+    # A one-pixel checkerboard of red: one blob per red pixel, far more than the first buffer's 4,096 + 1 per KiB;
+    # and a solid red square, which Pixy's rules keep (they drop blobs 2 rows tall or less: the checkerboard's).
     frame = np.zeros((200, 320, 3), np.uint8)
     frame[(np.indices((200, 320)).sum(axis=0) % 2) == 0] = (220, 10, 10)
+    frame[150:190, 250:300] = (220, 10, 10)
     sigs = pyxy.SignatureSet({1: pyxy.Signature(hue=(240, 10), saturation=(120, 255))})
-    pipeline = one_call_pipeline(sigs, rules, min_run=1, min_area=0, max_blocks=None if rules == "exact" else 100)
+    pipeline = one_call_pipeline(sigs, rules, min_run=1, min_area=0, max_blocks=None)
     got = pipeline.process(frame)
-    # The rules drop blobs 2 rows tall or less: every one of these.
-    assert len(got) == (200 * 320 // 2 if rules == "exact" else 0)
+    # pixy: the square alone; exact: the square (with the checkerboard pixels it touches) and the single pixels.
+    assert len(got) == 1 if rules == "pixy" else len(got) > 30_000
+    assert 50 <= got[0].width <= 52
     assert got == two_calls(pipeline, frame)
     (scratch,) = pipeline._spare
-    assert len(scratch.out) >= len(got)  # kept for the next frames
+    found = int(scratch.params[kf.P_COUNT])
+    assert found > first_capacity(200, 320, 1, 0)  # the frame overflowed the first buffer...
+    assert len(scratch.out) >= found  # ...which grew, and is kept for the next frames
     assert pipeline.process(frame) == got
+    assert len(scratch.out) >= found
 
 
 @RULES
@@ -202,6 +209,10 @@ def reached_files(func: types.FunctionType, seen: set[str] | None = None) -> set
     return files
 
 
+NEEDS_JIT = pytest.mark.skipif(numba.config.DISABLE_JIT, reason="njit_across's cache exists only with the JIT")
+
+
+@NEEDS_JIT
 @pytest.mark.parametrize("kernel", ["frame.frame_blobs", "frame.frame_selection", "frame.frame_blocks",
                                     "frame_rules.frame_blocks_by_rules"])  # fmt: skip
 def test_a_kernel_across_modules_lists_every_module_it_reaches(kernel: str) -> None:
@@ -232,6 +243,7 @@ print(following(1), plain(1))
 """
 
 
+@NEEDS_JIT
 def test_njit_across_recompiles_when_a_listed_module_changes_where_plain_njit_does_not(tmp_path: Path) -> None:
     (tmp_path / "caller.py").write_text(CALLER)
     callee = tmp_path / "callee.py"
@@ -277,3 +289,10 @@ def test_every_colour_code_mode_gives_the_blocks_of_the_step_by_step_path(
     got = pipeline.process(frame)
     assert len(got) > 0
     assert got.array.tobytes() == stepwise.process(frame).array.tobytes()
+
+
+def test_njit_across_refuses_a_cache_option() -> None:
+    from pyxy._kernels._cache import njit_across
+
+    with pytest.raises(TypeError, match="always caches"):
+        njit_across(cache=False)

@@ -35,6 +35,7 @@ from bayer_quads import frame_of, quads_of
 from kernel_checks import check_box_rules, row_runs
 from pyxy._kernels import blobs as kb
 from pyxy._kernels import colorcodes as kcc
+from pyxy._kernels import frame as kf
 from pyxy._kernels import select as ks
 from pyxy.blocks import BLOCK_DTYPE
 from pyxy.firmware import (
@@ -180,6 +181,25 @@ def test_a_full_output_buffer_counts_the_blobs_it_cannot_hold() -> None:
     assert kb.find_blobs(board, boxes, False, 1, 0, 0, 6, 0, 6, small, work, row_bytes) == 18
     assert kb.find_blobs_banded(board, boxes, False, 1, 0, 0, 6, 0, 6, 3, 1, small) == 18
     assert set(raw_rows(small, 5)) <= set(want)
+
+
+@pytest.mark.parametrize("rules", ["exact", "pixy"])
+def test_the_one_call_kernels_report_an_overflow_and_the_pipeline_grows_its_buffer(rules: str) -> None:
+    # Two 3x3 squares: two blobs, one more than a one-record buffer holds.
+    frame = np.zeros((8, 10, 3), np.uint8)
+    frame[1:4, 1:4] = frame[4:7, 6:9] = (220, 10, 10)
+    sigs = pyxy.SignatureSet({1: pyxy.Signature(hue=(240, 10), saturation=(120, 255))})
+    pipeline = pyxy.Pipeline(sigs, rules=rules, min_run=1, min_area=0)  # type: ignore[arg-type]
+    expected = pipeline.process(frame)
+    assert len(expected) == 2
+    (scratch,) = pipeline._spare
+    one = np.zeros(kf.BLOB_WORDS, np.int64)  # room for one blob record
+    args = (frame, pipeline._state.table.boxes, scratch.params, one, scratch.work, scratch.row_bytes, scratch.rules)
+    assert len(pipeline._frame_kernel(*args)) == 0
+    assert scratch.params[kf.P_COUNT] == 2
+    scratch.grow(1)  # the next frame overflows, grows the buffer and is found again
+    assert pipeline.process(frame).array.tobytes() == expected.array.tobytes()
+    assert len(scratch.out) >= 2
 
 
 @pytest.mark.parametrize("orientation", [False, True])

@@ -4,10 +4,14 @@ Data flow::
 
     Pipeline(signatures, options)     validates once, builds the colour table
     .process(frame)
-        check_frame                   H x W x 3 uint8, any strides (a C-contiguous uint8
-                                      frame of the shape the buffers were made for skips it)
-        rules="exact", no colour codes, one thread, numba backend: one numba call
-            _kernels.frame.frame_blocks   find_blobs, then select_blocks, as below
+        check_frame                   H x W x 3 uint8, any strides (skipped, with the region
+                                      arithmetic, on the one-call path for a plain C-contiguous
+                                      uint8 frame of the shape the buffers were made for)
+        one thread, numba backend, no colour-code combining and (rules="pixy") no
+        colour-code signature: one numba call
+            _kernels.frame.frame_blocks (rules="exact") or
+            _kernels.frame_rules.frame_blocks_by_rules (rules="pixy")
+                                          find_blobs, the block rules, select_blocks, as below
         otherwise, step by step:
             _kernels.blobs.find_blobs     classify + runs + assembly, one fused pass
                                           (min_area applied here), into a blob buffer
@@ -51,6 +55,7 @@ __all__ = ["Pipeline", "select_blocks"]
 _UINT8 = np.dtype(np.uint8)
 #: The one-call kernel's rule words for rules="exact" (it takes none).
 _NO_RULES = np.zeros(0, np.int64)
+_NO_RULES.setflags(write=False)  # as BlockRules' words are: one array type, one compiled kernel
 
 
 def _frame_blocks_by_rules() -> Any:
@@ -170,7 +175,9 @@ class _State(NamedTuple):
     signatures: SignatureSet
     table: ColourTable
     cc_signatures: frozenset[int]
-    one_call: bool  # no colour codes, one thread: one numba call a frame (Pipeline._frame_kernel)
+    # One thread, no colour-code combining and, with the block rules, no colour-code signature:
+    # one numba call a frame (Pipeline._frame_kernel).
+    one_call: bool
 
 
 class Pipeline:
@@ -290,7 +297,7 @@ class Pipeline:
         # frame allocates nothing in the kernel); a thread that finds them
         # busy allocates its own.
         # Taken with list.pop and given back with append, both atomic: cheaper
-        # than a lock once the caches are evicted (3 µs against 9-15 µs).
+        # than a lock once the caches are evicted (benchmarks/bench_call_overhead.py).
         # Threads that run frames at once each take or make one; a buffer for
         # another frame shape is replaced, so the list holds at most one per
         # thread that ever ran at the same time as another.

@@ -18,8 +18,11 @@ modules says which, here: an edit of any of them recompiles it.
 
 This replaces one object inside numba (the cache's locator, through
 ``numba.core.caching``, which numba's own ``NUMBA_CACHE_LOCATOR_CLASSES``
-option also builds on). With ``NUMBA_DISABLE_JIT=1`` the decorator returns
-the plain function, as ``njit`` does.
+option also builds on). Should a numba release move those internals, the
+kernel falls back to numba's own cache, which misses only edits of the
+listed modules: what someone editing pyxy's source needs, not a user of an
+installed pyxy. With ``NUMBA_DISABLE_JIT=1`` the decorator returns the
+plain function, as ``njit`` does.
 """
 
 from __future__ import annotations
@@ -37,11 +40,15 @@ from numba.core.dispatcher import Dispatcher
 __all__ = ["njit_across"]
 
 
-def _file_stamps(files: tuple[str, ...]) -> tuple[tuple[str, float, int], ...]:
-    stamps = []
+def _file_stamps(files: tuple[str, ...]) -> tuple[tuple[str, float | None, int | None], ...]:
+    stamps: list[tuple[str, float | None, int | None]] = []
     for path in files:
-        st = os.stat(path)
-        stamps.append((os.path.basename(path), st.st_mtime, st.st_size))
+        try:
+            st = os.stat(path)
+        except OSError:  # not a plain file (a zip install): numba's own stamp of the caller still counts
+            stamps.append((os.path.basename(path), None, None))
+        else:
+            stamps.append((os.path.basename(path), st.st_mtime, st.st_size))
     return tuple(stamps)
 
 
@@ -75,15 +82,23 @@ def njit_across(*modules: ModuleType, **options: Any) -> Callable[[Callable[...,
     """``numba.njit(cache=True, nogil=True, **options)`` whose cache is also stale when one of ``modules`` changes.
 
     List every module whose kernels, dtypes or constants the function uses
-    (its own module is always covered).
+    (its own module is always covered). The cache is always on: ``cache``
+    is not an option here.
     """
+    if "cache" in options:
+        raise TypeError("njit_across always caches; do not pass cache=")
     files = tuple(sorted({os.path.abspath(m.__file__) for m in modules if m.__file__}))
     options.setdefault("nogil", True)
 
     def decorate(func: Callable[..., Any]) -> Any:
         dispatcher = njit(**options)(func)
         if isinstance(dispatcher, Dispatcher):  # not with NUMBA_DISABLE_JIT=1
-            dispatcher._cache = _FollowingCache(dispatcher.py_func, files)  # type: ignore[attr-defined]
+            try:
+                dispatcher._cache = _FollowingCache(dispatcher.py_func, files)  # type: ignore[attr-defined]
+            except (AttributeError, TypeError):  # pragma: no cover - a numba whose cache internals moved
+                # numba's own cache: it misses edits of the listed modules only, which an installed
+                # pyxy never sees (they matter to someone editing pyxy's source).
+                dispatcher.enable_caching()
         return dispatcher
 
     return decorate

@@ -100,9 +100,9 @@ absorbed slots are freed at the end of the row, once no run refers to
 them). A blob no run of the current row continued is finished: it is
 written out (when big enough) and its slot freed. At most two rows of runs
 are alive, so the pool needs ``2 * (width // min_run + 1)`` slots whatever
-the frame holds. Every index of the run finder and the assembly is cast to
-unsigned (``_u``), which spares numba's negative-index wraparound on each
-access: the whole kernel took 0.90x the time with the casts (0.89x with
+the frame holds. The indices of the run finder's and the assembly's loops
+are cast to unsigned (``_u``), which spares numba's negative-index
+wraparound on each access: the whole kernel took 0.90x the time with the casts (0.89x with
 ``min_run=1``, 0.91x at 640x400; astronaut, interleaved in one process),
 of which the run finder 0.97x and the assembly the rest. The classification
 loops gained nothing from them (1.01x): LLVM already drops the test there.

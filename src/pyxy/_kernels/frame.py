@@ -57,8 +57,8 @@ def read_only(array: np.ndarray) -> np.ndarray:
 
     Compiled, the array is typed read-only, so numba hands it to Python
     with numpy's WRITEABLE flag already clear: setting the flag from
-    Python afterwards costs about 19 µs a frame once the caches are evicted
-    (1 µs warm), more than anything else around the kernel.
+    Python afterwards costs tens of microseconds a frame once the caches
+    are evicted (about 1.5 µs warm; ``benchmarks/bench_call_overhead.py``).
     """
     array.flags.writeable = False
     return array
