@@ -20,13 +20,17 @@ from numba import njit
 
 #: Signatures above this are colour codes (octal numbers of two or more digits).
 MAX_PLAIN_SIGNATURE = 7
+# Indices read from the order arrays are cast to unsigned: numba makes a signed index wrap around (a
+# compare and a select on each access). The selection of 32,000 blobs took 0.77x the time with the
+# casts, that of the astronaut's 31 blobs 0.92x (interleaved in one process, the same blocks).
+_u = np.uint64
 
 
 @njit(cache=True, nogil=True, inline="always")
 def _before(raw, a, b):
     """Whether blob ``a`` is reported before blob ``b``."""
-    p = raw[a]
-    q = raw[b]
+    p = raw[_u(a)]
+    q = raw[_u(b)]
     if p["area"] != q["area"]:
         return p["area"] > q["area"]
     if p["signature"] != q["signature"]:
@@ -47,12 +51,12 @@ def _sort(raw, n):
     for lo in range(0, n, width):
         hi = min(lo + width, n)
         for i in range(lo + 1, hi):
-            item = order[i]
+            item = order[_u(i)]
             j = i - 1
-            while j >= lo and _before(raw, item, order[j]):
-                order[j + 1] = order[j]
+            while j >= lo and _before(raw, item, order[_u(j)]):
+                order[_u(j + 1)] = order[_u(j)]
                 j -= 1
-            order[j + 1] = item
+            order[_u(j + 1)] = item
     if n <= width:
         return order
     spare = np.empty(n, np.int64)
@@ -62,19 +66,19 @@ def _sort(raw, n):
             hi = min(lo + 2 * width, n)
             i, j, k = lo, mid, lo
             while i < mid and j < hi:
-                if _before(raw, order[j], order[i]):
-                    spare[k] = order[j]
+                if _before(raw, order[_u(j)], order[_u(i)]):
+                    spare[_u(k)] = order[_u(j)]
                     j += 1
                 else:
-                    spare[k] = order[i]
+                    spare[_u(k)] = order[_u(i)]
                     i += 1
                 k += 1
             while i < mid:
-                spare[k] = order[i]
+                spare[_u(k)] = order[_u(i)]
                 i += 1
                 k += 1
             while j < hi:
-                spare[k] = order[j]
+                spare[_u(k)] = order[_u(j)]
                 j += 1
                 k += 1
         order, spare = spare, order
@@ -115,7 +119,7 @@ def select_blocks(raw, n, max_blocks, max_per_signature, orientation, out):
     for i in range(n):
         if k >= limit:
             break
-        blob = raw[order[i]]
+        blob = raw[_u(order[_u(i)])]
         sig = np.int64(blob["signature"])
         if max_per_signature >= 0:
             if counts[sig] >= max_per_signature:
