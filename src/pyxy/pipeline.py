@@ -293,14 +293,13 @@ class Pipeline:
         # The one-call kernel (Pipeline._one_call); the block rules' one loads with them.
         self._frame_kernel = _kf.frame_blocks if self._block_rules is None else _frame_blocks_by_rules()
         self.signatures = signatures
-        # The kernel's buffers, reused between frames of one shape (so a
-        # frame allocates nothing in the kernel); a thread that finds them
-        # busy allocates its own.
-        # Taken with list.pop and given back with append, both atomic: cheaper
-        # than a lock once the caches are evicted (benchmarks/bench_call_overhead.py).
-        # Threads that run frames at once each take or make one; a buffer for
-        # another frame shape is replaced, so the list holds at most one per
-        # thread that ever ran at the same time as another.
+        # The kernel's buffers, reused between frames of one shape (so a frame
+        # allocates nothing in the kernel). Taken with list.pop and given back
+        # with append, both atomic: cheaper than a lock once the caches are
+        # evicted (benchmarks/bench_call_overhead.py). Threads that run frames
+        # at once each take or make one; a buffer for another frame shape is
+        # replaced, so the list holds at most one per thread that ever ran at
+        # the same time as another.
         self._spare: list[_Scratch] = []
 
     @property

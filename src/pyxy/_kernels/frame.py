@@ -2,24 +2,25 @@
 
 Data flow::
 
-    frame, colour boxes, FrameParams (int64: channel order, min_run, min_area,
-    region, caps, orientation), blob words (int64 view of RAW_BLOB_DTYPE rows),
-    work, row bytes
-        --blobs.find_blobs-->   blob records in the words; their count -> params[P_COUNT]
-        --select.select_blocks--> BLOCK_DTYPE[k], allocated here, returned
+    frame, colour boxes, params (int64[N_PARAMS]: channel order, min_run,
+    min_area, region, caps, orientation), blob words (an int64 view of a
+    RAW_BLOB_DTYPE buffer), work, row bytes
+        --frame_blobs (blobs.find_blobs)--> blob records in the words; their count -> params[P_COUNT]
+        [frame_rules.frame_blocks_by_rules: --Pixy's block rules--> the blobs Pixy keeps]
+        --frame_selection (select.select_blocks)--> BLOCK_DTYPE[k], allocated here, read-only, returned
     (more blobs than the words hold: nothing is selected and an empty array
     comes back; the caller grows the buffer and calls again)
 
-Why one call: Pipeline.process on a frame with no block rules and no colour
-codes used to make two numba calls (find, then select). After the caches
-are evicted, as in a program that does other work between frames, each
-numba call costs tens of microseconds of dispatch that come back from
-memory: the argument typing, the unboxing, Python's frames around it. One
-call, with the numbers packed in one int64 array and the blob buffer passed
-as plain int64 words (a record-array argument takes the dispatcher's slower
-typing path), pays that once. The selection and the kernel are the same
-functions ``Pipeline.find_blobs`` and :func:`pyxy.pipeline.select_blocks` use, so
-the blocks are the same.
+Why one call: ``Pipeline.process`` used to make two numba calls a frame
+(find, then select; three with the block rules). After the caches are
+evicted, as in a program that does other work between frames, each numba
+call costs tens of microseconds that come back from memory: the argument
+typing, the unboxing, the array handed back, Python's frames around it.
+One call, with the numbers packed in one int64 array and the blob buffer
+passed as plain int64 words (a record-array argument takes the
+dispatcher's slower typing path), pays that once. The kernel and the
+selection are the functions ``Pipeline.find_blobs`` and
+:func:`pyxy.pipeline.select_blocks` use, so the blocks are the same.
 """
 
 from __future__ import annotations
