@@ -106,12 +106,10 @@ def frame_blobs(frame, boxes, params, out, work, row_bytes):
 @njit_across(select, _blocks, inline="always")
 def frame_selection(raw, n, params):
     """The blocks of ``raw[:n]`` under the caps in ``params``, largest first: a new read-only ``BLOCK_DTYPE`` array."""
-    max_blocks = params[P_MAX_BLOCKS]
-    found = np.empty(n if max_blocks < 0 else min(n, max_blocks), BLOCK_DTYPE)
-    k = 0
-    if len(found) > 0:
-        k = select.select_blocks(raw, n, max_blocks, params[P_SIGNATURE_CAP], params[P_ORIENTATION] != 0, found)
-    return read_only(found[:k])
+    blocks = select.selected_blocks(
+        raw, n, params[P_MAX_BLOCKS], params[P_SIGNATURE_CAP], params[P_ORIENTATION] != 0, np.empty(0, BLOCK_DTYPE)
+    )
+    return read_only(blocks)
 
 
 @njit_across(blobs, select, _blocks)
