@@ -15,9 +15,10 @@ consumes; a LineFeatures reads and updates it through its owner.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import IntFlag
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, Any, Literal, TypeVar
 
 from pyxy._validate import check_choice, check_int
 from pyxy.line._pixy2_track import VALIDATED
@@ -27,6 +28,8 @@ if TYPE_CHECKING:
     from pyxy.line.pixy2 import LineTracker
 
 __all__ = ["MAX_BRANCHES", "LineFeatures", "PointMap", "Primary"]
+
+R = TypeVar("R")
 
 #: Most branches an intersection record carries (the 0x31 reply's fixed record size).
 MAX_BRANCHES = 6
@@ -72,6 +75,15 @@ class Primary:
     intersection: Intersection | None
     new_intersection: bool
     point_map: PointMap
+
+
+def _records_below(records: Sequence[R], size: int, used: int, limit: int) -> tuple[R, ...]:
+    """The records of ``size`` bytes that go in: each while ``used`` plus the records before it is below ``limit``."""
+    taken: list[R] = []
+    for record in records:
+        if used + size * len(taken) < limit:
+            taken.append(record)
+    return tuple(taken)
 
 
 def _check_request(request: Any) -> int:
@@ -194,21 +206,15 @@ class LineFeatures:
     def _all(self, bits: int) -> FeaturesReply:
         # A record goes in while the bytes so far (records, and earlier sections' headers) are below a limit.
         used = 0
-        vectors: list[Vector] = []
+        vectors: tuple[Vector, ...] = ()
         if bits & 0x01:
-            for v in self.vectors:
-                if used + 6 * len(vectors) < 247:
-                    vectors.append(v)
+            vectors = _records_below(self.vectors, 6, used, 247)
             used += 6 * len(vectors) + (2 if vectors else 0)
-        inters: list[Intersection] = []
+        inters: tuple[Intersection, ...] = ()
         if bits & 0x02:
-            for node in self.intersections:
-                if used + 28 * len(inters) < 225:
-                    inters.append(node)
+            inters = _records_below(self.intersections, 28, used, 225)
             used += 28 * len(inters) + (2 if inters else 0)
-        codes: list[Barcode] = []
+        codes: tuple[Barcode, ...] = ()
         if bits & 0x04:
-            for b in self.barcodes:
-                if used + 4 * len(codes) < 249:
-                    codes.append(b)
-        return FeaturesReply(tuple(vectors), tuple(inters), tuple(codes))
+            codes = _records_below(self.barcodes, 4, used, 249)
+        return FeaturesReply(vectors, inters, codes)
