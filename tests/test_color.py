@@ -45,8 +45,9 @@ SIGNATURE_SETS = {
             for slot in range(1, 8)
         }
     ),
-    # Up to three boxes take the fused one-loop path (the padded ones with
-    # one and two); overlaps there must still go to the lowest slot.
+    # Up to three boxes take a fused one-loop path (one box its own loop, two
+    # the three-box loop padded); overlaps there must still go to the lowest
+    # slot. "wrapping red" and "disabled slot" take the one-box loop.
     "two overlapping": pyxy.SignatureSet(
         {
             6: S(hue=(250, 40), saturation=(60, 255)),

@@ -83,7 +83,7 @@ def seven_signatures() -> pyxy.SignatureSet:
 @pytest.mark.parametrize("channels", ["rgb", "bgr"])
 @pytest.mark.parametrize("n_signatures", [1, 2, 3, 4, 7])
 def test_classify_equals_the_pixel_loop(channels: str, n_signatures: int) -> None:
-    # One to three boxes take the fused loop, four and more the stored H, S, V rows.
+    # One box takes its own fused loop, two and three the three-box loop, four and more the stored H, S, V rows.
     sigs = pyxy.SignatureSet(dict(enumerate(strategies.SIGNATURES[:n_signatures], start=1)))
     frame = strategies.PALETTE[np.arange(13 * 9).reshape(9, 13) % len(strategies.PALETTE)]
     got = pyxy.classify(frame, sigs, channels=channels)  # type: ignore[arg-type]

@@ -2,8 +2,8 @@
 
 Data flow, per row (no full-frame mask or label image exists)::
 
-    row of pixels --_row_classes3 (at most three signature boxes: one loop)
-        or _row_hsv then _row_box once per box (four to seven)--> C: each
+    row of pixels --_row_classes1 or _row_classes3 (one, or two or three
+        signature boxes: one loop) or _row_hsv then _row_box once per box (four to seven)--> C: each
         pixel's signature 0..7 (a row buffer, in cache), from its exact
         OpenCV HSV_FULL levels (max, max - min and the hue numerator, then
         one division), boxes tested highest slot first
@@ -30,9 +30,12 @@ is ``(h - hue_min) mod 256 <= hue_span`` and the same for S and V: boxes
 are tested from the highest slot down, each overwriting, so the lowest slot
 wins an overlap as on Pixy. With at most three boxes (the demo's, and most
 users' sets) the tests run inside the levels loop, on 32-bit lanes, and the
-levels are never stored; with more, each box is its own loop over stored H,
-S and V rows, on uint8 lanes (32 pixels per instruction), because a box
-costs about as much in the fused loop as the stores it saves.
+levels are never stored (one box has a loop of its own, which tests it
+once: the whole kernel took 0.94-0.96x the time of the padded three-box
+loop on the rocket photograph, 320x200 to 1080p); with more, each box is
+its own loop over stored H, S and V rows, on uint8 lanes (32 pixels per
+instruction), because a box costs about as much in the fused loop as the
+stores it saves.
 
 Measured on the astronaut photograph with the three demo signatures,
 classification alone, one thread, this project's 2-core AMD EPYC VM. The
@@ -397,12 +400,13 @@ def _box_fields(boxes, k):
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def _row_classes3(pixels, bgr, n, boxes, out):
-    """Signatures of ``n`` packed pixels for at most three boxes, in one loop with no row buffers.
+    """Signatures of ``n`` packed pixels for two or three boxes, in one loop with no row buffers.
 
     The levels never leave the vector registers: each pixel's H, S and V
-    are tested against the boxes where they are computed. Fewer than three
-    boxes are padded by repeating the highest, which changes nothing (a box
-    tested twice in a row gives the same answer). The box fields are read
+    are tested against the boxes where they are computed. Two boxes are
+    padded by repeating the highest, which changes nothing (a box tested
+    twice in a row gives the same answer); one box has its own loop,
+    :func:`_row_classes1`. The box fields are read
     into scalars before the loop, which LLVM then vectorises.
     """
     k = boxes.shape[0]
@@ -426,6 +430,27 @@ def _row_classes3(pixels, bgr, n, boxes, out):
             c = k2 if _in_box(h, s, v, hl2, hs2, sl2, ss2, vl2, vs2) else _U8(0)
             c = k1 if _in_box(h, s, v, hl1, hs1, sl1, ss1, vl1, vs1) else c
             out[x] = k0 if _in_box(h, s, v, hl0, hs0, sl0, ss0, vl0, vs0) else c
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _row_classes1(pixels, bgr, n, boxes, out):
+    """:func:`_row_classes3` for exactly one box, which it tests once instead of three times.
+
+    One signature is a common set (a ball, a line); on the rocket
+    photograph the whole kernel took 0.94-0.96x the time of the padded
+    three-box loop (see the module docstring).
+    """
+    k0, hl0, hs0, sl0, ss0, vl0, vs0 = _box_fields(boxes, 0)
+    if bgr:
+        for x in range(n):
+            v, d, num = _levels(pixels[3 * x + 2], pixels[3 * x + 1], pixels[3 * x])
+            h, s = _hue_saturation(v, d, num)
+            out[x] = k0 if _in_box(h, s, v, hl0, hs0, sl0, ss0, vl0, vs0) else _U8(0)
+    else:
+        for x in range(n):
+            v, d, num = _levels(pixels[3 * x], pixels[3 * x + 1], pixels[3 * x + 2])
+            h, s = _hue_saturation(v, d, num)
+            out[x] = k0 if _in_box(h, s, v, hl0, hs0, sl0, ss0, vl0, vs0) else _U8(0)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -465,7 +490,9 @@ def classify_row(pixels, n, bgr, boxes, h, s, v, out):
     Inlined into its callers, which carve the buffers once per frame (a
     call per row that carved them cost 14 % of the classification).
     """
-    if 1 <= boxes.shape[0] <= 3:
+    if boxes.shape[0] == 1:
+        _row_classes1(pixels, bgr, n, boxes, out)
+    elif 2 <= boxes.shape[0] <= 3:
         _row_classes3(pixels, bgr, n, boxes, out)
     else:
         _row_boxes(pixels, n, bgr, boxes, h, s, v, out)
