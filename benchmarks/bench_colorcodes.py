@@ -29,14 +29,13 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 import argparse
 import json
-import platform
 import statistics
 import sys
 import time
 from collections.abc import Callable
 from typing import Any
 
-import numba
+import machine_info  # benchmarks/machine_info.py
 import numpy as np
 
 import pyxy
@@ -157,19 +156,6 @@ def measure(scene: str, size: tuple[int, int], rounds: int, quadratic: bool) -> 
     return record
 
 
-def machine() -> dict[str, Any]:
-    return {
-        "type": "machine",
-        "cpu": platform.processor() or platform.machine(),
-        "cores": os.cpu_count(),
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "numba": numba.__version__,
-        "load_average": round(os.getloadavg()[0], 2) if hasattr(os, "getloadavg") else None,
-        "command": " ".join(["python", "benchmarks/bench_colorcodes.py", *sys.argv[1:]]),
-    }
-
-
 def _size(text: str) -> tuple[int, int]:
     width, _, height = text.lower().partition("x")
     return int(width), int(height)
@@ -188,17 +174,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quadratic", action="store_true", help="also time the previous every-pair stage, once")
     parser.add_argument("--json", action="store_true", help="one JSON object per line instead of a table")
     args = parser.parse_args(argv)
-    info = machine()
+    info = machine_info.describe("bench_colorcodes.py")
     records = [measure(scene, size, args.rounds, args.quadratic) for size in args.sizes for scene in args.scenes]
     if args.json:
         for record in [info, *records]:
             print(json.dumps(record))
         return 0
     print("# Colour codes on crowded frames: Pipeline(rules='exact', max_blocks=None), codes on and off\n")
-    print(
-        f"Machine: {info['cpu']}, {info['cores']} cores; Python {info['python']}, numpy {info['numpy']}, "
-        f"numba {info['numba']}; one thread; load average {info['load_average']} at the start.\n"
-    )
+    print(f"Machine: {machine_info.summary(info)}; one thread.\n")
     print(
         f"Medians of {args.rounds} calls after warm-up, the two pipelines' calls alternating. 'stage' times "
         "combine_color_codes alone on the frame's exact blobs; 'every pair' is the code before the grid (one call).\n"

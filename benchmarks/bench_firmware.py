@@ -33,7 +33,6 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 import argparse
 import json
-import platform
 import statistics
 import subprocess
 import sys
@@ -43,7 +42,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import cv2
-import numba
+import machine_info  # benchmarks/machine_info.py
 import numpy as np
 
 import pyxy
@@ -212,30 +211,6 @@ def startup() -> list[dict[str, Any]]:
     return rows
 
 
-def machine() -> dict[str, Any]:
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for text in fh:
-                if text.startswith("model name"):
-                    cpu = text.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    return {
-        "type": "machine",
-        "cpu": cpu,
-        "cores": os.cpu_count(),
-        "system": f"{platform.system()} {platform.release()}",
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "numba": numba.__version__,
-        "opencv": cv2.__version__,
-        "pyxy": pyxy.__version__,
-        "firmware": fw.FIRMWARE_VERSION,
-    }
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         description=(__doc__ or "").splitlines()[0], formatter_class=argparse.RawDescriptionHelpFormatter
@@ -251,8 +226,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", action="store_true", help="one JSON object per line instead of tables")
     args = parser.parse_args(argv)
 
-    info = machine()
-    info["load_average"] = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
+    info = machine_info.describe("bench_firmware.py", firmware=fw.FIRMWARE_VERSION)
     rows = []
     for scene in (astronaut_scene(), balls_scene(), dense_scene()):
         # The VM is shared: keep the repeat with the fastest median (the least disturbed one).
@@ -264,11 +238,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
 
     print(f"# pyxy.firmware: Pixy {fw.FIRMWARE_VERSION} colour pipeline, one 640x400 Bayer frame\n")
-    print(
-        f"Machine: {info['cpu']}, {info['cores']} cores, {info['system']}; Python {info['python']}, "
-        f"numpy {info['numpy']}, numba {info['numba']}, OpenCV {info['opencv']}; one thread; "
-        f"load average {info['load_average']:.2f} at the start.\n"
-    )
+    print(f"Machine: {machine_info.summary(info)}; one thread.\n")
     print(
         f"Medians over 16 different frames in turn (shifted crops) x {args.rounds} rounds, after warm-up; "
         f"the fastest of {args.repeats} such medians. Bar: {BUDGET_US:.0f} us per frame (issue 9); "

@@ -26,7 +26,6 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 import argparse
 import json
-import platform
 import statistics
 import sys
 import time
@@ -34,7 +33,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import cv2
-import numba
+import machine_info  # benchmarks/machine_info.py
 import numpy as np
 
 from pyxy.line import pixy2
@@ -42,19 +41,6 @@ from pyxy.line._pixy2_kernels import MAX_CANDIDATES, MAX_H_EDGES, MAX_V_EDGES, s
 
 BUDGET_US = 1000.0  # issue 20: scans and grid at most 1 ms
 ASTRONAUT = Path(pixy2.__file__).parent.parent / "data" / "astronaut.png"
-
-
-def machine() -> str:
-    model = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    model = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    return f"{model}, {os.cpu_count()} cores, Python {platform.python_version()}, numba {numba.__version__}"
 
 
 def _band(plane: np.ndarray, a: tuple[float, float], b: tuple[float, float], width: float) -> None:
@@ -147,7 +133,8 @@ def main(argv: list[str] | None = None) -> int:
         for row in rows:
             print(json.dumps(row))
         return 0
-    print(f"Machine: {machine()}; one thread; medians of {args.rounds} frames after 50 warm-up frames.")
+    info = machine_info.summary(machine_info.describe("bench_line_pixy2.py"))
+    print(f"Machine: {info}; one thread; medians of {args.rounds} frames after 50 warm-up frames.")
     print(f"Budget: scans + grid <= {BUDGET_US:.0f} us (issue 20); Pixy2 runs line mode at 60 fps (16.4 ms a frame).")
     print()
     print("| scene | edges | vectors | intersections | barcodes | scans + grid | whole tracker |")

@@ -70,7 +70,6 @@ import argparse
 import functools
 import gc
 import json
-import platform
 import statistics
 import subprocess
 import sys
@@ -82,13 +81,13 @@ from pathlib import Path
 from typing import Any
 
 import cv2
-import numba
 import numpy as np
 
 import pyxy
 from pyxy import _backend, native, sample
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+import machine_info  # benchmarks/machine_info.py
 from cmvision import peer as cmvision  # benchmarks/cmvision/peer.py
 
 cv2.setNumThreads(1)
@@ -792,68 +791,12 @@ def memory_run(photo: str, size: tuple[int, int], min_run: int) -> dict[str, Any
 # --------------------------------------------------------------------------- machine
 
 
-def cache_sizes() -> str:
-    """``"L1d 32K, L2 512K, L3 16384K (shared by 2)"`` from sysfs, or ``""``."""
-    parts = []
-    base = Path("/sys/devices/system/cpu/cpu0/cache")
-    try:
-        for index in sorted(base.glob("index*")):
-            level = (index / "level").read_text().strip()
-            kind = (index / "type").read_text().strip()
-            if kind == "Instruction":
-                continue
-            size = (index / "size").read_text().strip()
-            name = f"L{level}" + ("d" if kind == "Data" else "")
-            shared = (index / "shared_cpu_list").read_text().strip()
-            n_shared = 0
-            for item in shared.split(","):
-                a, _, b = item.partition("-")
-                n_shared += int(b or a) - int(a) + 1
-            parts.append(f"{name} {size}" + (f" (shared by {n_shared})" if n_shared > 1 else ""))
-    except (OSError, ValueError):
-        return ""
-    return ", ".join(parts)
-
-
 def machine() -> dict[str, Any]:
-    cpu = platform.processor() or platform.machine()
-    vm = False
-    try:
-        text = Path("/proc/cpuinfo").read_text()
-        for line in text.splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-        vm = any(line.startswith("flags") and " hypervisor" in line for line in text.splitlines())
-    except OSError:
-        pass
-    usable: int | None
-    try:
-        usable = len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        usable = os.cpu_count()
-    commit = ""
-    try:
-        commit = subprocess.run(
-            ["git", "-C", str(ROOT), "describe", "--always", "--dirty"], capture_output=True, text=True, check=True
-        ).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        pass
-    return {
-        "type": "machine",
-        "cpu": cpu,
-        "cores": os.cpu_count(),
-        "usable_cores": usable,
-        "virtual_machine": vm,
-        "caches": cache_sizes(),
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "numba": numba.__version__,
-        "opencv": cv2.__version__,
-        "pyxy": pyxy.__version__,
-        "git": commit,
-        "threads": "cv2.setNumThreads(1), pyxy Pipeline(threads=1) (numba runs no threads), CMVision single-threaded C",
-    }
+    """The machine record (``machine_info.describe``) with how each contender was held to one thread."""
+    return machine_info.describe(
+        "bench_pipeline.py",
+        threads="cv2.setNumThreads(1), pyxy Pipeline(threads=1) (numba runs no threads), CMVision single-threaded C",
+    )
 
 
 # --------------------------------------------------------------------------- output

@@ -30,8 +30,6 @@ stream at 5 MB/s or more. The fastest real Pixy link carries about 0.25 MB/s.
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import random
 import statistics
 import struct
@@ -42,7 +40,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
 
-import numpy as np
+import machine_info  # benchmarks/machine_info.py
 
 from pyxy import Block
 from pyxy.protocol import pixy1, pixy2
@@ -63,29 +61,6 @@ class Stream:
     chunked: Callable[[bytes], int]
     objects: Callable[[bytes], int]
     baseline: Callable[[bytes], int]
-
-
-def machine() -> str:
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-
-    python = f"{platform.python_implementation()} {platform.python_version()}"
-    return f"{cpu}, {os.cpu_count()} logical CPUs; {python}, numpy {np.__version__}; {load()}"
-
-
-def load() -> str:
-    """The 1-minute load average: on a shared machine, what else was running."""
-    try:
-        return f"load average {os.getloadavg()[0]:.2f}"
-    except OSError:
-        return "load average unknown"
 
 
 def random_block(rng: random.Random, colour_code_share: float, frame: tuple[int, int] = (320, 200)) -> Block:
@@ -240,7 +215,7 @@ def main(argv: list[str] | None = None) -> int:
     ]
     makers += [partial(pixy2_stream, shape, size, seed) for seed, shape in enumerate(PIXY2_SHAPES, 100)]
 
-    print(f"Machine: {machine()}")
+    print(f"Machine: {machine_info.summary(machine_info.describe('bench_protocol.py'))}")
     print(f"Streams of {args.size:g} MB, medians of {args.repeat} rounds after one warm-up; MB = 10^6 bytes.")
     print()
     columns = "pyxy decode | pyxy, fed 4 KiB chunks | pyxy + every Block built | struct loop | pyxy / struct"
@@ -260,7 +235,7 @@ def main(argv: list[str] | None = None) -> int:
         )
         sys.stdout.flush()
     print()
-    print(f"At the end: {load()}.")
+    print(f"At the end: load average {machine_info.load_average()}.")
     minute = 0.25e6 * 60
     print(
         f"Slowest pyxy rate: Pixy 1 {slowest['Pixy 1']:.1f} MB/s (target 10), Pixy2 {slowest['Pixy2']:.1f} MB/s "

@@ -29,7 +29,6 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 import argparse
 import json
-import platform
 import statistics
 import sys
 import time
@@ -38,7 +37,7 @@ from pathlib import Path
 from typing import Any
 
 import cv2
-import numba
+import machine_info  # benchmarks/machine_info.py
 import numpy as np
 
 import pyxy
@@ -134,20 +133,6 @@ def measure(photo: Photo, size: tuple[int, int], rounds: int) -> dict[str, Any]:
     }
 
 
-def machine() -> dict[str, Any]:
-    return {
-        "type": "machine",
-        "cpu": platform.processor() or platform.machine(),
-        "cores": os.cpu_count(),
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "numba": numba.__version__,
-        "opencv": cv2.__version__,
-        "load_average": round(os.getloadavg()[0], 2) if hasattr(os, "getloadavg") else None,
-        "command": " ".join(["python", "benchmarks/bench_rules.py", *sys.argv[1:]]),
-    }
-
-
 def _size(text: str) -> tuple[int, int]:
     width, _, height = text.lower().partition("x")
     return int(width), int(height)
@@ -161,18 +146,14 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--json", action="store_true", help="one JSON object per line instead of a table")
     args = parser.parse_args(argv)
-    info = machine()
+    info = machine_info.describe("bench_rules.py")
     records = [measure(photo, size, args.rounds) for size in args.sizes for photo in photos()]
     if args.json:
         for record in [info, *records]:
             print(json.dumps(record))
         return 0
     print("# Pixy's block rules: Pipeline(rules='pixy') against rules='exact'\n")
-    print(
-        f"Machine: {info['cpu']}, {info['cores']} cores; Python {info['python']}, numpy {info['numpy']}, "
-        f"numba {info['numba']}, OpenCV {info['opencv']}; one thread; load average {info['load_average']} "
-        "at the start.\n"
-    )
+    print(f"Machine: {machine_info.summary(info)}; one thread.\n")
     print(
         f"Medians over 16 different frames in turn (shifted crops) x {args.rounds} rounds after warm-up, the two "
         "pipelines' calls alternating. 'rules cost' is the median of the per-pair differences; 'stage alone' "
