@@ -63,6 +63,19 @@ form in the same process):
 | a classifier called per row that carved its buffers each time | 21 B | 1.14x (carved once per frame since) |
 | three boxes tested on stored uint8 H, S, V rows, not in the loop | 21 B | 1.11x (astronaut), 1.06x (rocket) |
 | all seven boxes in the levels loop, the unused ones padded | 21 B | 1.19x with three real boxes |
+| a gate: skip 32-pixel blocks no box can take (below) | 21 B | 1.14x (rocket), 0.76x at 1080p |
+
+The gate was a conservative pre-pass per row: a pixel can be in a box only
+if its hue branch (which channel is the max) reaches the box's hues and
+``255 d >= (T - 1) v`` for the lowest saturation minimum ``T``; blocks with
+no such pixel were left 0 and the others copied together and classified in
+one loop (branch-free, 32-byte copies). On the rocket's single red box it
+skipped 48 % of the blocks at 320x200 and 72 % at 1080p, but the pre-pass
+alone cost 26 % of the classification (deinterleaving the pixels is most of
+both loops) and the copies 8 %: the classification took 1.14x the time at
+320x200 and 0.76x at 1080p (``min_run`` above the width, so the runs and
+blobs are the same for both), and the astronaut's blocks are only 25-41 %
+skippable. Not built.
 
 Where the classification's time goes (the three-box loop over the
 astronaut at 320x200, each part replaced by a trivial stand-in in turn,
