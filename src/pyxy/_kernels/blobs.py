@@ -63,19 +63,23 @@ form in the same process):
 | a classifier called per row that carved its buffers each time | 21 B | 1.14x (carved once per frame since) |
 | three boxes tested on stored uint8 H, S, V rows, not in the loop | 21 B | 1.11x (astronaut), 1.06x (rocket) |
 | all seven boxes in the levels loop, the unused ones padded | 21 B | 1.19x with three real boxes |
-| a gate: skip 32-pixel blocks no box can take (below) | 21 B | 1.14x (rocket), 0.76x at 1080p |
+| a gate: skip 32-pixel blocks no box can take (below) | 21 B | 1.2x (rocket), 0.97x at 640x400, 0.72x at 1080p |
 
 The gate was a conservative pre-pass per row: a pixel can be in a box only
 if its hue branch (which channel is the max) reaches the box's hues and
-``255 d >= (T - 1) v`` for the lowest saturation minimum ``T``; blocks with
-no such pixel were left 0 and the others copied together and classified in
-one loop (branch-free, 32-byte copies). On the rocket's single red box it
-skipped 48 % of the blocks at 320x200 and 72 % at 1080p, but the pre-pass
-alone cost 26 % of the classification (deinterleaving the pixels is most of
-both loops) and the copies 8 %: the classification took 1.14x the time at
-320x200 and 0.76x at 1080p (``min_run`` above the width, so the runs and
-blobs are the same for both), and the astronaut's blocks are only 25-41 %
-skippable. Not built.
+``255 d >= (T - 1) v`` for the lowest saturation minimum ``T``. Blocks with
+no such pixel were left 0; the others were copied together (branch-free
+32-byte copies) and classified in one loop, and their classes copied back.
+On the rocket's single red box it skipped 48 % of the blocks at 320x200
+and 72 % at 1080p, and the pre-pass alone cost 26 % of the classification
+(deinterleaving the pixels is most of both loops). But each row then runs
+four loops instead of one, and each vectorised loop has a set-up (alias
+checks, broadcast constants, remainders): about 100 ns a row more, which
+320x200 rows cannot pay back (the same steps fused into the frame loop, so
+that LLVM hoisted the set-up, took 0.91x). The pre-pass also needs ``bgr``
+as a compile-time constant (numba literal dispatch): with a run-time flag
+it cost twice as much. The astronaut's blocks are only 25-41 % skippable.
+Not built: a gain only for selective signature sets on wide frames.
 
 Where the classification's time goes (the three-box loop over the
 astronaut at 320x200, each part replaced by a trivial stand-in in turn,
