@@ -81,6 +81,7 @@ from pathlib import Path
 from typing import Any
 
 import cv2
+import numba
 import numpy as np
 
 import pyxy
@@ -648,8 +649,23 @@ def bench_frame(
     return result
 
 
+@numba.njit(parallel=True, cache=True)
+def sum_bytes(frame: np.ndarray, workers: int) -> int:
+    """The sum of every byte of ``frame``, on ``workers`` numba threads: how this machine scales a plain loop."""
+    flat = frame.reshape(frame.size)
+    share = (flat.size + workers - 1) // workers
+    sums = np.zeros(workers, np.int64)
+    for w in numba.prange(workers):
+        total = 0
+        for i in range(w * share, min(flat.size, (w + 1) * share)):
+            total += flat[i]
+        sums[w] = total
+    return int(sums.sum())
+
+
 def bench_threads(photo: Photo, size: tuple[int, int], repeats: int | None, budget_s: float) -> dict[str, Any]:
-    """Pipeline(threads=1) against Pipeline(threads=2) on one frame, interleaved."""
+    """Pipeline(threads=1) against Pipeline(threads=2) on one frame, interleaved; then, for reference,
+    :func:`sum_bytes` on one and on two threads over the same frame."""
     frame = resize(photo.image, *size)
     one = pyxy.Pipeline(photo.signatures, max_blocks=None)
     two = pyxy.Pipeline(photo.signatures, max_blocks=None, threads=2)
@@ -661,6 +677,7 @@ def bench_threads(photo: Photo, size: tuple[int, int], repeats: int | None, budg
                 "error": f"{type(exc).__name__}: {first[:100]}"}  # fmt: skip
     t1, t2 = interleaved(frame, one.process, two.process, repeats, budget_s)
     ratios = [a / b for a, b in zip(t1, t2, strict=True)]
+    r1, r2 = interleaved(frame, lambda f: sum_bytes(f, 1), lambda f: sum_bytes(f, 2), repeats, budget_s / 4)
     return {
         "type": "threads",
         "photo": photo.name,
@@ -671,6 +688,7 @@ def bench_threads(photo: Photo, size: tuple[int, int], repeats: int | None, budg
         "speedup_iqr": quartiles(ratios),
         "identical_blocks": identical,
         "repeats": len(t1),
+        "sum_bytes_speedup": statistics.median([a / b for a, b in zip(r1, r2, strict=True)]),
     }
 
 
@@ -950,18 +968,23 @@ def print_threads(rows: Sequence[dict[str, Any]]) -> None:
     print(
         "The frame is cut into three horizontal bands per thread (`pyxy._kernels.blobs.band_count`), dealt to "
         "two numba threads in turn; blobs crossing a border are stitched exactly. Calls interleaved; "
-        "speed-up = median of per-pair ratios.\n"
+        "speed-up = median of per-pair ratios. For reference, the machine's own scaling: `sum_bytes`, a numba "
+        "loop that adds up every byte of the same frame, on two threads against one, timed the same way.\n"
     )
-    print("| photo | frame | 1 thread | 2 threads | speed-up [interquartile range] | blocks | repeats |")
-    print("| --- | --- | ---: | ---: | ---: | --- | ---: |")
+    print(
+        "| photo | frame | 1 thread | 2 threads | speed-up [interquartile range] | blocks | repeats "
+        "| sum_bytes speed-up |"
+    )
+    print("| --- | --- | ---: | ---: | ---: | --- | ---: | ---: |")
     for r in rows:
         if "error" in r:
-            print(f"| {r['photo']} | {r['frame']} | failed: `{r['error']}` | - | - | - | - |")
+            print(f"| {r['photo']} | {r['frame']} | failed: `{r['error']}` | - | - | - | - | - |")
             continue
         same = "identical" if r["identical_blocks"] else "DIFFER"
         print(
             f"| {r['photo']} | {r['frame']} | {fmt_ns(r['one_thread_ns'])} | {fmt_ns(r['two_threads_ns'])} | "
-            f"{r['speedup']:.2f}x [{r['speedup_iqr'][0]:.2f}-{r['speedup_iqr'][1]:.2f}] | {same} | {r['repeats']} |"
+            f"{r['speedup']:.2f}x [{r['speedup_iqr'][0]:.2f}-{r['speedup_iqr'][1]:.2f}] | {same} | {r['repeats']} | "
+            f"{r['sum_bytes_speedup']:.2f}x |"
         )
     print()
 
