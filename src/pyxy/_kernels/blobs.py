@@ -2,11 +2,12 @@
 
 Data flow, per row (no full-frame mask or label image exists)::
 
-    row of pixels --_row_classes1 or _row_classes3 (one, or two or three
-        signature boxes: one loop) or _row_hsv then _row_box once per box (four to seven)--> C: each
-        pixel's signature 0..7 (a row buffer, in cache), from its exact
-        OpenCV HSV_FULL levels (max, max - min and the hue numerator, then
-        one division), boxes tested highest slot first
+    row of pixels --_row_classes1 (one signature box) or _row_classes3
+        (two or three: one loop) or _row_hsv then _row_box once per box
+        (four to seven)--> C: each pixel's signature 0..7 (a row buffer,
+        in cache), from its exact OpenCV HSV_FULL levels (max, max - min
+        and the hue numerator, then one division), boxes tested highest
+        slot first
     C --_row_runs, 64 pixels per step (a change mask, its set bits)--> segments
         (maximal stretches of one signature, 0 included)
     segments --drop signature 0 and runs shorter than min_run--> runs
@@ -31,7 +32,7 @@ are tested from the highest slot down, each overwriting, so the lowest slot
 wins an overlap as on Pixy. With at most three boxes (the demo's, and most
 users' sets) the tests run inside the levels loop, on 32-bit lanes, and the
 levels are never stored (one box has a loop of its own, which tests it
-once: the whole kernel took 0.94-0.96x the time of the padded three-box
+once: the whole kernel took 0.94-0.97x the time of the padded three-box
 loop on the rocket photograph, 320x200 to 1080p); with more, each box is
 its own loop over stored H, S and V rows, on uint8 lanes (32 pixels per
 instruction), because a box costs about as much in the fused loop as the
@@ -423,8 +424,8 @@ def _row_classes3(pixels, bgr, n, boxes, out):
     are tested against the boxes where they are computed. Two boxes are
     padded by repeating the highest, which changes nothing (a box tested
     twice in a row gives the same answer); one box has its own loop,
-    :func:`_row_classes1`. The box fields are read
-    into scalars before the loop, which LLVM then vectorises.
+    :func:`_row_classes1`. The box fields are read into scalars before the
+    loop, which LLVM then vectorises.
     """
     k = boxes.shape[0]
     b1 = min(1, k - 1)
@@ -454,7 +455,7 @@ def _row_classes1(pixels, bgr, n, boxes, out):
     """:func:`_row_classes3` for exactly one box, which it tests once instead of three times.
 
     One signature is a common set (a ball, a line); on the rocket
-    photograph the whole kernel took 0.94-0.96x the time of the padded
+    photograph the whole kernel took 0.94-0.97x the time of the padded
     three-box loop (see the module docstring).
     """
     k0, hl0, hs0, sl0, ss0, vl0, vs0 = _box_fields(boxes, 0)
