@@ -123,9 +123,9 @@ written out (when big enough) and its slot freed. At most two rows of runs
 are alive, so the pool needs ``2 * (width // min_run + 1)`` slots whatever
 the frame holds. The indices of the run finder's and the assembly's loops
 are cast to unsigned (``_u``), which spares numba's negative-index
-wraparound on each access: the whole kernel took 0.90x the time with the casts (0.89x with
-``min_run=1``, 0.91x at 640x400; astronaut, interleaved in one process),
-of which the run finder 0.97x and the assembly the rest. The classification
+wraparound on each access: the whole kernel took 0.90x the time with the
+casts (0.89x with ``min_run=1``, 0.91x at 640x400; astronaut, interleaved
+in one process), of which the run finder 0.97x and the assembly the rest. The classification
 loops gained nothing from them (1.01x): LLVM already drops the test there.
 
 Frames can be cut into horizontal bands processed in parallel
@@ -691,7 +691,7 @@ def find_band(
     pool = 3 * max_runs + 2
     # The scratch, carved in the order work_size counts it. Runs of the
     # previous and current row: row parity p uses entries
-    # p * run_room ... p * run_room + n_runs[_u(p)] - 1 (one spare entry each,
+    # p * run_room ... p * run_room + n_runs[p] - 1 (one spare entry each,
     # which _row_runs may write past the last kept run).
     run_room = max_runs + 1
     r_start = work[0 : 2 * run_room]
