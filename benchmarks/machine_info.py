@@ -28,25 +28,27 @@ from typing import Any
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def cpu_model() -> str:
-    """The CPU's model name from ``/proc/cpuinfo`` (Linux), else what :mod:`platform` knows."""
+def _cpuinfo() -> list[str]:
+    """The lines of ``/proc/cpuinfo`` (Linux), or none."""
     try:
         with open("/proc/cpuinfo", encoding="utf-8") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
+            return fh.read().splitlines()
     except OSError:
-        pass
+        return []
+
+
+def cpu_model(cpuinfo: list[str] | None = None) -> str:
+    """The CPU's model name from ``/proc/cpuinfo`` (Linux), else what :mod:`platform` knows."""
+    for line in _cpuinfo() if cpuinfo is None else cpuinfo:
+        if line.startswith("model name"):
+            return line.split(":", 1)[1].strip()
     return platform.processor() or platform.machine()
 
 
-def virtual_machine() -> bool:
+def virtual_machine(cpuinfo: list[str] | None = None) -> bool:
     """Whether the CPU flags say a hypervisor runs this machine (Linux only; else False)."""
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as fh:
-            return any(line.startswith("flags") and " hypervisor" in line for line in fh)
-    except OSError:
-        return False
+    lines = _cpuinfo() if cpuinfo is None else cpuinfo
+    return any(line.startswith("flags") and " hypervisor" in line for line in lines)
 
 
 def cache_sizes() -> str:
@@ -111,10 +113,11 @@ def describe(script: str, **extra: Any) -> dict[str, Any]:
 
     import pyxy
 
+    cpuinfo = _cpuinfo()
     return {
         "type": "machine",
-        "cpu": cpu_model(),
-        "virtual_machine": virtual_machine(),
+        "cpu": cpu_model(cpuinfo),
+        "virtual_machine": virtual_machine(cpuinfo),
         "cores": os.cpu_count(),
         "usable_cores": usable_cores(),
         "caches": cache_sizes(),
